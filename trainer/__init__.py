@@ -1,0 +1,1 @@
+"""needsbot trainer: experiments on the shared C core (through cffi)."""
