@@ -78,19 +78,51 @@ typedef struct nl_rng {
     uint32_t script_pos;
 } nl_rng;
 
+/* PCG32 stream selector of every needs agent's / Q agent's RNG:
+ * nl_agent_init calls nl_rng_seed(rng, seed, NL_AGENT_RNG_STREAM),
+ * nl_ql_init nl_rng_seed(rng, seed, NL_QL_RNG_STREAM). */
+#define NL_AGENT_RNG_STREAM 0x6e6565647362ull   /* "needsb" */
+#define NL_QL_RNG_STREAM 0x716c6561726eull      /* "qlearn" */
+
+/* Seed as PCG32's reference srandom: state = 0, inc = 2 stream + 1, one
+ * step, state += seed, one step.  Clears any script. */
 void nl_rng_seed(nl_rng *rng, uint64_t seed, uint64_t stream);
+/* Next 32 random bits (PCG32 XSH-RR), or the next scripted value. */
 uint32_t nl_rng_u32(nl_rng *rng);
 /* Uniform integer in [0, n), n >= 1, unbiased (Lemire's method with
- * rejection). */
+ * rejection: x = u32, m = x n, redraw while (m mod 2^32) < 2^32 mod n;
+ * result m >> 32).  n <= 1 returns 0 and draws nothing. */
 uint32_t nl_rng_below(nl_rng *rng, uint32_t n);
-/* Uniform double in [0, 1): nl_rng_u32() * 2^-32. */
+/* Uniform double in [0, 1): nl_rng_u32() * 2^-32 (exact). */
 double nl_rng_unit(nl_rng *rng);
+/* Test seam: the next n values of nl_rng_u32 come from values[] (caller
+ * storage, must outlive its use), then PCG32 resumes where it was.  NULL
+ * removes a script.  Draw values for nl_rng_below(n) = j with
+ * x = ceil(j * 2^32 / n) when 2^32 mod n is 0 (n a power of two), else
+ * pick x with (x * n) >> 32 == j and (uint32_t)(x * n) >= 2^32 mod n. */
+void nl_rng_script(nl_rng *rng, const uint32_t *values, uint32_t n);
 
 /* ---- spec 1: wave model and needs ------------------------------------------ */
 
 /* Raw wave w(x; L) with steepness k: 1 for x < 0, 0 for x > L, strictly
- * decreasing in between, w(0) = 1, w(L/2) = 0.5, w(L) = 0.  L > 0, k > 0. */
+ * decreasing in between, w(0) = 1 and w(L) = 0 exactly, w(L/2) = 0.5 to
+ * within 1e-15 (rounding of the logistic).  L > 0, k > 0. */
 double nl_wave(double x, double L, double k);
+/* Exactly (every operation in this order, IEEE double, no FMA):
+ *   half = L * 0.5;  lo = nl_logistic(-(k * half));
+ *   span = nl_logistic(k * half) - lo;
+ *   w = (nl_logistic(k * (half - x)) - lo) / span, clamped to [0, 1];
+ * with nl_logistic(z) = 1.0 / (1.0 + nl_exp(-z)). */
+
+/* e^z, deterministic: the same bits on every IEEE-754 target (libm exp()
+ * is not: glibc picks an FMA or non-FMA path by CPU at run time).  Cody-Waite
+ * reduction z = n ln2 + r (n = floor(z / ln2 + 0.5), ln2 split in two
+ * parts), Taylor series of e^r to degree 13 in Horner order, then
+ * ldexp(., n).  Relative error below 1e-15.  +inf above 709.78, 0 below
+ * -745.2, NaN for NaN. */
+double nl_exp(double z);
+/* The logistic s(z) = 1 / (1 + nl_exp(-z)). */
+double nl_logistic(double z);
 
 typedef struct nl_needs {
     uint32_t levels;               /* K */
@@ -101,6 +133,11 @@ typedef struct nl_needs {
 
 /* Need values for satisfaction variables x[0..levels-1] (x[n] in
  * [0, L[n]]), wave limits L[], inhibition base alpha, steepness k.
+ * Exactly: c = 1 + alpha * x[K-1]; N_0 = w(x[0]; L[0]); for n >= 1,
+ * inhibit = 1.0, then inhibit = inhibit * (1 - w(c * x[m]; L[m])) for
+ * m = 0 .. n-1 in order, N_n = w(x[n]; L[n]) * inhibit; dominant = the
+ * first n with the largest N_n (ties to the lower level).  value[n] for
+ * n >= K is 0.
  * Returns NL_OK or NL_EINVAL (levels not in 1..NL_MAX_LEVELS, L <= 0,
  * k <= 0, NULL pointer). */
 int nl_needs_eval(const double *x, uint32_t levels, const double *L,
@@ -118,6 +155,10 @@ uint64_t nl_state_key(const int32_t *bins, uint32_t n);
  * default, is the spec exactly. */
 #define NL_OPT_NONE 0u
 
+/* Behaviour id of a composed behaviour that was executed but not stored
+ * (library full, spec step 5): its outcome goes into no M table. */
+#define NL_BEHAVIOUR_NONE 0xFFFFFFFFu
+
 typedef struct nl_params {
     uint32_t levels;            /* K, 1..NL_MAX_LEVELS (paper: 2) */
     uint32_t n_primitives;      /* P, the task's primitive count, >= 1 */
@@ -131,7 +172,10 @@ typedef struct nl_params {
     double beta;                /* M update rate; 1 = store the value (1.0) */
     uint32_t len_max;           /* longest composed behaviour (32) */
     uint32_t library_capacity;  /* composed behaviours the library holds (4096) */
-    uint32_t table_capacity;    /* M entries per level (state, behaviour) */
+    uint32_t table_capacity;    /* M entries per level (state, behaviour),
+                                   1 .. 2^30; a table also holds at most
+                                   about table_capacity / 2 distinct states
+                                   (24 bytes per entry in all) */
     uint32_t options;           /* NL_OPT_* flags, 0 = the spec */
 } nl_params;
 
@@ -139,12 +183,16 @@ typedef struct nl_params {
  * table_capacity 1 << 16. */
 void nl_params_default(nl_params *p, uint32_t n_primitives, uint32_t episodes);
 
-/* NL_OK if every field is in range, else NL_EINVAL. */
+/* NL_OK if every field is in range, else NL_EINVAL: levels 1..NL_MAX_LEVELS,
+ * P >= 1, E >= 1, k > 0, alpha >= 0, L[0..K) > 0 (all finite), r_max and
+ * lambda in [0, 1], phi >= 0, beta in (0, 1], len_max 1..NL_LEN_MAX_CAP,
+ * library_capacity <= 2^24 with P + library_capacity < 2^31,
+ * table_capacity 1..2^30, options == 0 (no flags defined yet). */
 int nl_params_check(const nl_params *p);
 
 /* Bytes of caller storage an agent with these params needs (aligned to 16
  * by the caller or not: init aligns inside the block).  0 if the params
- * fail nl_params_check. */
+ * fail nl_params_check, or (32-bit targets) the tables would pass 2 GB. */
 size_t nl_agent_size(const nl_params *p);
 
 typedef struct nl_agent nl_agent;
@@ -157,8 +205,32 @@ int nl_agent_init(void *mem, size_t size, const nl_params *p, uint64_t seed,
 
 /* Start an episode: sets r = r_max (1 - e / E) for the agent's episode
  * counter e (capped by nl_set_exploration_cap) and clears the current
- * behaviour.  NL_OK. */
+ * behaviour.  Called inside an episode, it drops the behaviour in progress
+ * without scoring it (no M update).  NL_OK (NL_EINVAL for NULL). */
 int nl_begin_episode(nl_agent *a);
+
+/*
+ * The decision (spec 2 steps 1-6), exactly:
+ *   r = r_max * (1.0 - (double)e / (double)E), 0 if negative, then
+ *       min(r, cap) under nl_set_exploration_cap (set at begin_episode);
+ *   needs from x as nl_needs_eval with the params L, alpha, k; D dominant;
+ *   RNG draws, always these three in this order:
+ *       b1 = nl_rng_below(n_A), b2 = nl_rng_below(n_A), u = nl_rng_unit()
+ *       with n_A = P + nl_library_count() (composed behaviour i = P + i;
+       nl_rng_below(1) draws nothing, so with n_A = 1 only u is drawn);
+ *   l = len(b1) + len(b2); if l <= len_max: h = 1.0 multiplied (l - 2)
+ *       times by lambda, p = r * h, and if u < p: b = b1 followed by b2
+ *       (an existing composed behaviour with the same primitives is
+ *       reused, else b is stored if the library has room, else executed
+ *       as NL_BEHAVIOUR_NONE and stats.library_full counted);
+ *   otherwise the best of M_D(s, .) (ties: first stored) if M_D has s,
+ *       else b1.
+ * The update (steps 8-9) when the behaviour ends:
+ *   delta = (x_end[D] - x_start[D]) - phi * failed   (failed 0.0 or 1.0)
+ *   M_D(s, b) = delta if absent, else M + beta * (delta - M), where
+ *   beta == 1.0 stores delta exactly.  A full table stores nothing new
+ *   and counts stats.table_full[D].
+ */
 
 /* One step.  (state_key, x) is the state the agent is in now (x has
  * `levels` values).  If the current behaviour still has primitives, return
@@ -166,12 +238,14 @@ int nl_begin_episode(nl_agent *a);
  * steps 8-9 with failed = 0, when there was one), then decide afresh in
  * this state (steps 1-6) and return its first primitive.
  * Returns a primitive id in [0, P) or a negative status (NL_ESTATE outside
- * an episode, NL_EINVAL for NULL x). */
+ * an episode, NL_EINVAL for NULL a or x, or a NaN in x; nothing changes). */
 int32_t nl_act(nl_agent *a, uint64_t state_key, const double *x);
 
 /* End the episode in (state_key, x): finishes the current behaviour with
  * `failed` (1 if the episode ended in failure, spec step 8) and increments
- * the episode counter.  NL_OK or NL_ESTATE. */
+ * the episode counter.  delta uses x only: state_key is not needed (kept
+ * for symmetry with nl_act).  NL_OK, NL_ESTATE outside an episode, NL_EINVAL
+ * for NULL x or a NaN in x (the episode then stays open). */
 int nl_end_episode(nl_agent *a, uint64_t state_key, const double *x,
                    int failed);
 
@@ -204,6 +278,10 @@ const nl_stats *nl_agent_stats(const nl_agent *a);
 
 const nl_params *nl_agent_params(const nl_agent *a);
 
+/* The agent's RNG (for example to script draws in tests with
+ * nl_rng_script).  Reseeding it changes all later decisions. */
+nl_rng *nl_agent_rng(nl_agent *a);
+
 /* Library and tables, read-only (inspection tools, tests). */
 uint32_t nl_library_count(const nl_agent *a);  /* composed behaviours stored */
 /* Length of behaviour b (1 for a primitive), 0 if b does not exist. */
@@ -213,7 +291,9 @@ uint32_t nl_behaviour_primitives(const nl_agent *a, uint32_t b,
                                  uint32_t *out, uint32_t cap);
 uint32_t nl_table_count(const nl_agent *a, uint32_t level);   /* entries */
 uint32_t nl_table_states(const nl_agent *a, uint32_t level);  /* distinct states */
-/* Entry `index` (0 .. count-1, storage order) of M_level. */
+/* Entry `index` (0 .. count-1, storage order = the order entries were
+ * first stored) of M_level: NL_OK, or NL_EINVAL past the end.  O(entries
+ * of that state) per call. */
 int nl_table_entry(const nl_agent *a, uint32_t level, uint32_t index,
                    uint64_t *state_key, uint32_t *behaviour, double *value);
 /* M_level(state, behaviour): NL_OK and *value, or NL_EINVAL if absent. */
@@ -232,19 +312,49 @@ typedef struct nl_ql_params {
     double eta;                /* learning rate (0.8) */
     double gamma;              /* discount (0.8) */
     double epsilon;            /* initial random-action probability (0.9) */
-    uint32_t table_capacity;   /* Q entries (state, action) */
+    uint32_t table_capacity;   /* Q entries (state, action), 1 .. 2^30; at most
+                                  about table_capacity / 2 distinct states */
 } nl_ql_params;
 
+/* Fill *p with the spec defaults (eta 0.8, gamma 0.8, epsilon 0.9) for
+ * n_actions actions and E = episodes, table_capacity 1 << 16. */
 void nl_ql_params_default(nl_ql_params *p, uint32_t n_actions,
                           uint32_t episodes);
+/* NL_OK if every field is in range (n_actions >= 1, episodes >= 1, eta in
+ * (0, 1], gamma and epsilon in [0, 1], table_capacity 1 .. 2^30), else
+ * NL_EINVAL. */
 int nl_ql_params_check(const nl_ql_params *p);
+/* Bytes of caller storage a Q agent needs (init aligns inside); 0 if the
+ * params fail nl_ql_params_check. */
 size_t nl_ql_size(const nl_ql_params *p);
 
 typedef struct nl_ql nl_ql;
 
+/* Place a fresh Q agent (empty table, episode 0) in mem (caller-owned,
+ * size >= nl_ql_size(p)).  NL_OK and *out, NL_EINVAL, or NL_ESPACE. */
 int nl_ql_init(void *mem, size_t size, const nl_ql_params *p, uint64_t seed,
                nl_ql **out);
+/* Start an episode: epsilon_e for the episode counter e; forgets the
+ * previous (s, a).  NL_OK (NL_EINVAL for NULL). */
 int nl_ql_begin_episode(nl_ql *q);
+/*
+ * The Q-learning step, exactly:
+ *   epsilon_e = epsilon * (1.0 - (double)e / (double)E), 0 if negative
+ *       (set at begin_episode);
+ *   update of (s_prev, a_prev) when there is one:
+ *       target = R + gamma * maxQ(s)   (terminal at episode end: R)
+ *       Q = Q + eta * (target - Q), with Q = 0.0 when absent; eta == 1.0
+ *       stores the target exactly; a full table stores nothing new and
+ *       counts nl_ql_table_full;
+ *   maxQ(s) = 0 for an unseen s; else the best stored value, but 0 when it
+ *       is negative and fewer than n_actions actions of s are stored (the
+ *       unstored ones have Q = 0);
+ *   action, RNG draws in this order: u = nl_rng_unit(); if u < epsilon_e
+ *       or s is unseen: a = nl_rng_below(n_actions); else greedy.
+ *   [reading] greedy: the best stored action (ties: first stored) if its
+ *       value >= 0 or all n_actions are stored, else the lowest-numbered
+ *       unstored action (its Q = 0 beats every stored, negative one).
+ */
 /* One step in state_key.  reward: the reward of the previous action of this
  * episode (ignored on the first call).  Updates Q(s_prev, a_prev) with a
  * bootstrap from state_key, then picks an action epsilon-greedily.
@@ -255,10 +365,14 @@ int32_t nl_ql_act(nl_ql *q, uint64_t state_key, double reward);
  * episode counter. */
 int nl_ql_end_episode(nl_ql *q, uint64_t state_key, double reward,
                       int terminal);
+/* Inspection: params, episodes finished, Q entries stored. */
 const nl_ql_params *nl_ql_get_params(const nl_ql *q);
 uint32_t nl_ql_episode(const nl_ql *q);
 uint32_t nl_ql_table_count(const nl_ql *q);
-uint64_t nl_ql_table_full(const nl_ql *q);
+uint32_t nl_ql_table_states(const nl_ql *q);   /* distinct states stored */
+uint64_t nl_ql_table_full(const nl_ql *q);   /* updates not stored: table full */
+/* The agent's RNG (test seam, see nl_rng_script). */
+nl_rng *nl_ql_rng(nl_ql *q);
 /* Q(s, a): NL_OK and *value, NL_EINVAL if not stored (its value is 0). */
 int nl_ql_lookup(const nl_ql *q, uint64_t state_key, uint32_t action,
                  double *value);
@@ -283,11 +397,29 @@ typedef struct nl_policy_info {
 typedef int (*nl_write_fn)(void *ctx, const void *data, size_t n);
 typedef long (*nl_read_fn)(void *ctx, void *data, size_t n);
 
-/* Encode agent (an nl_agent* or nl_ql*, by kind) through write. */
+/* CRC-32 (IEEE 802.3: reflected polynomial 0xEDB88320, initial and final
+ * XOR 0xFFFFFFFF; "123456789" -> 0xCBF43926) of n bytes: the policy
+ * trailer is this over every byte before it. */
+uint32_t nl_crc32(const void *data, size_t n);
+
+/* Policy data, format version 1 (all integers little-endian, doubles as
+ * their IEEE-754 bits): "NBPOLICY", u32 version, u32 kind, the params
+ * field by field, u64 payload_bytes, the payload (RNG state, episode
+ * counter, statistics, behaviour in progress, library, tables), u32
+ * CRC-32.  A decoded agent continues exactly as the saved one would.
+ * Decode checks, in order: magic (NL_EMAGIC; a short prefix of it:
+ * NL_ETRUNC), version (NL_EVERSION), kind (NL_EKIND), params (NL_EINVAL),
+ * block size (NL_ECAPACITY), length (NL_ETRUNC), CRC (NL_ECRC), then the
+ * structure (NL_EINVAL: consistent CRC but contents that do not fit). */
+
+/* Encode agent (an nl_agent* or nl_ql*, by kind) through write (called
+ * with chunks of up to 512 bytes).  NL_OK, NL_EINVAL (NULL or unknown
+ * kind), or the first negative status write returned. */
 int nl_policy_encode(uint32_t kind, const void *agent, nl_write_fn write,
                      void *ctx);
 /* Read and check only the header: NL_OK and *info, or NL_ETRUNC,
- * NL_EMAGIC, NL_EVERSION, NL_EINVAL (bad params inside). */
+ * NL_EMAGIC, NL_EVERSION, NL_EKIND (unknown kind), NL_EINVAL (bad params
+ * inside), or a negative status from read. */
 int nl_policy_probe(nl_read_fn read, void *ctx, nl_policy_info *info);
 /* Decode a whole policy into mem (size bytes): NL_OK and *agent_out, or
  * NL_ETRUNC, NL_ECRC, NL_EMAGIC, NL_EVERSION, NL_ECAPACITY (size <
@@ -299,8 +431,11 @@ int nl_policy_decode(nl_read_fn read, void *ctx, uint32_t expect_kind,
 
 /* ---- policy files (nl_policy_io.c: POSIX file I/O, kept apart) ------------- */
 
-/* Atomic save: write path.tmp, fsync, keep the old file as path.bak,
- * rename over path, fsync the directory.  NL_OK or NL_EIO. */
+/* Atomic save: write path.tmp, fsync, keep the old file as path.bak (a
+ * hard link, so path exists at every moment; a rename where links are not
+ * supported), rename path.tmp over path, fsync the directory.  A failed
+ * save leaves path as it was.  NL_OK, NL_EIO, or NL_EINVAL (NULL, or a
+ * path longer than 4087 bytes). */
 int nl_policy_save(const char *path, uint32_t kind, const void *agent);
 /* Header of a policy file (to size the block before loading). */
 int nl_policy_file_info(const char *path, nl_policy_info *info);

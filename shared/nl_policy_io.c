@@ -1,0 +1,162 @@
+/*
+ * nl_policy_io.c - policy files: the only core module with OS calls
+ * (POSIX open/read/write/fsync/rename/link).  No allocation: paths are
+ * built in fixed stack buffers.
+ */
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h> /* rename() only: no stdio streams here */
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "nl.h"
+
+/* Longest policy path (PATH_MAX on Linux is 4096, minus ".tmp"/".bak"). */
+#define NL_PATH_MAX 4088u
+
+typedef struct fd_ctx {
+    int fd;
+} fd_ctx;
+
+static int fd_write(void *ctx, const void *data, size_t n)
+{
+    const unsigned char *p = (const unsigned char *)data;
+    int fd = ((fd_ctx *)ctx)->fd;
+
+    while (n > 0u) {
+        ssize_t w = write(fd, p, n);
+        if (w < 0) {
+            if (errno == EINTR)
+                continue;
+            return NL_EIO;
+        }
+        p += (size_t)w;
+        n -= (size_t)w;
+    }
+    return NL_OK;
+}
+
+static long fd_read(void *ctx, void *data, size_t n)
+{
+    int fd = ((fd_ctx *)ctx)->fd;
+
+    for (;;) {
+        ssize_t r = read(fd, data, n);
+        if (r >= 0)
+            return (long)r;
+        if (errno != EINTR)
+            return NL_EIO;
+    }
+}
+
+/* dst = src + suffix; 0 or NL_EINVAL if it does not fit. */
+static int path_with(char *dst, const char *src, const char *suffix)
+{
+    size_t a = strlen(src), b = strlen(suffix);
+
+    if (a == 0u || a + b + 1u > NL_PATH_MAX + 8u)
+        return NL_EINVAL;
+    memcpy(dst, src, a);
+    memcpy(dst + a, suffix, b + 1u);
+    return NL_OK;
+}
+
+/* fsync the directory holding path, so the rename itself is durable. */
+static int sync_dir(const char *path)
+{
+    char dir[NL_PATH_MAX + 8u];
+    const char *slash = strrchr(path, '/');
+    int fd, rc;
+
+    if (slash == NULL) {
+        dir[0] = '.';
+        dir[1] = '\0';
+    } else if (slash == path) {
+        dir[0] = '/';
+        dir[1] = '\0';
+    } else {
+        size_t n = (size_t)(slash - path);
+        memcpy(dir, path, n);
+        dir[n] = '\0';
+    }
+    fd = open(dir, O_RDONLY);
+    if (fd < 0)
+        return NL_EIO;
+    rc = fsync(fd) == 0 ? NL_OK : NL_EIO;
+    close(fd);
+    return rc;
+}
+
+int nl_policy_save(const char *path, uint32_t kind, const void *agent)
+{
+    char tmp[NL_PATH_MAX + 8u], bak[NL_PATH_MAX + 8u];
+    fd_ctx c;
+    int rc;
+
+    if (path == NULL || agent == NULL ||
+        path_with(tmp, path, ".tmp") != NL_OK ||
+        path_with(bak, path, ".bak") != NL_OK)
+        return NL_EINVAL;
+    c.fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (c.fd < 0)
+        return NL_EIO;
+    rc = nl_policy_encode(kind, agent, fd_write, &c);
+    if (rc == NL_OK && fsync(c.fd) != 0)
+        rc = NL_EIO;
+    if (close(c.fd) != 0 && rc == NL_OK)
+        rc = NL_EIO;
+    if (rc != NL_OK) {
+        unlink(tmp);
+        return rc;
+    }
+    /* Keep the previous file as .bak: a hard link, so path itself exists
+     * at every moment; where links are unsupported, rename it instead. */
+    if (unlink(bak) != 0 && errno != ENOENT) {
+        unlink(tmp);
+        return NL_EIO;
+    }
+    if (link(path, bak) != 0 && errno != ENOENT) {
+        if (rename(path, bak) != 0 && errno != ENOENT) {
+            unlink(tmp);
+            return NL_EIO;
+        }
+    }
+    if (rename(tmp, path) != 0) {
+        unlink(tmp);
+        return NL_EIO;
+    }
+    return sync_dir(path);
+}
+
+int nl_policy_file_info(const char *path, nl_policy_info *info)
+{
+    fd_ctx c;
+    int rc;
+
+    if (path == NULL || info == NULL)
+        return NL_EINVAL;
+    c.fd = open(path, O_RDONLY);
+    if (c.fd < 0)
+        return NL_EIO;
+    rc = nl_policy_probe(fd_read, &c, info);
+    close(c.fd);
+    return rc;
+}
+
+int nl_policy_load(const char *path, uint32_t expect_kind, void *mem,
+                   size_t size, nl_policy_info *info, void **agent_out)
+{
+    fd_ctx c;
+    int rc;
+
+    if (path == NULL)
+        return NL_EINVAL;
+    c.fd = open(path, O_RDONLY);
+    if (c.fd < 0)
+        return NL_EIO;
+    rc = nl_policy_decode(fd_read, &c, expect_kind, mem, size, info,
+                          agent_out);
+    close(c.fd);
+    return rc;
+}
