@@ -1,0 +1,531 @@
+/*
+ * fw_config.c - runtime config, servo calibration and IMU settings (inih).
+ */
+#include "fw_config.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <ini.h>
+
+#define PI 3.14159265358979323846
+#define DEG2RAD (PI / 180.0)
+
+const char *const fw_joint_names[FW_JOINTS] = {
+    "fl_abd", "fl_hip", "fl_knee", "fr_abd", "fr_hip", "fr_knee",
+    "rl_abd", "rl_hip", "rl_knee", "rr_abd", "rr_hip", "rr_knee"};
+
+int fw_joint_index(const char *name)
+{
+    int i;
+    for (i = 0; i < FW_JOINTS; i++)
+        if (strcmp(name, fw_joint_names[i]) == 0)
+            return i;
+    return -1;
+}
+
+int fw_parse_double(const char *s, double *out)
+{
+    char *end;
+    double v;
+    if (!s || !*s)
+        return -EINVAL;
+    errno = 0;
+    v = strtod(s, &end);
+    while (*end == ' ' || *end == '\t')
+        end++;
+    if (*end || errno || v != v || v == HUGE_VAL || v == -HUGE_VAL)
+        return -EINVAL;
+    *out = v;
+    return 0;
+}
+
+int fw_parse_ulong(const char *s, unsigned long *out)
+{
+    char *end;
+    unsigned long v;
+    if (!s || !*s || *s == '-')
+        return -EINVAL;
+    errno = 0;
+    v = strtoul(s, &end, 0);
+    while (*end == ' ' || *end == '\t')
+        end++;
+    if (*end || errno)
+        return -EINVAL;
+    *out = v;
+    return 0;
+}
+
+void fw_resolve_path(char *out, size_t cap, const char *base, const char *path)
+{
+    const char *slash = base ? strrchr(base, '/') : NULL;
+    if (!path[0] || path[0] == '/' || !slash)
+        snprintf(out, cap, "%s", path);
+    else
+        snprintf(out, cap, "%.*s/%s", (int)(slash - base), base, path);
+}
+
+/* Parsing context shared by the three loaders. */
+typedef struct parse_ctx {
+    const char *path;
+    char *err;
+    size_t errlen;
+    int failed;
+    char why[FW_ERR_MAX];
+    void *target;
+} parse_ctx;
+
+static int fail(parse_ctx *p, const char *section, const char *name,
+                const char *value, const char *fmt, ...)
+{
+    char why[300];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(why, sizeof why, fmt, ap);
+    va_end(ap);
+    /* inih reports the line of the first handler failure as its return
+     * value; run_parse puts "path:line: " in front. */
+    if (!p->failed)
+        snprintf(p->why, sizeof p->why, "[%s] %s = %s: %s", section, name,
+                 value, why);
+    p->failed = 1;
+    return 0;
+}
+
+static int get_double(parse_ctx *p, const char *s, const char *n,
+                      const char *v, double lo, double hi, double *out)
+{
+    double d;
+    if (fw_parse_double(v, &d) < 0)
+        return fail(p, s, n, v, "not a number; fix: write a decimal number "
+                    "between %g and %g", lo, hi);
+    if (d < lo || d > hi)
+        return fail(p, s, n, v, "out of range; fix: use a value between %g "
+                    "and %g", lo, hi);
+    *out = d;
+    return 1;
+}
+
+static int get_ulong(parse_ctx *p, const char *s, const char *n,
+                     const char *v, unsigned long lo, unsigned long hi,
+                     unsigned long *out)
+{
+    unsigned long u;
+    if (fw_parse_ulong(v, &u) < 0)
+        return fail(p, s, n, v, "not a whole number; fix: write an integer "
+                    "(0x.. for hex) between %lu and %lu", lo, hi);
+    if (u < lo || u > hi)
+        return fail(p, s, n, v, "out of range; fix: use a value between %lu "
+                    "and %lu", lo, hi);
+    *out = u;
+    return 1;
+}
+
+static int get_bool(parse_ctx *p, const char *s, const char *n, const char *v,
+                    int *out)
+{
+    if (!strcmp(v, "1") || !strcmp(v, "true") || !strcmp(v, "yes"))
+        *out = 1;
+    else if (!strcmp(v, "0") || !strcmp(v, "false") || !strcmp(v, "no"))
+        *out = 0;
+    else
+        return fail(p, s, n, v, "not a boolean; fix: write 0 or 1");
+    return 1;
+}
+
+static int get_path(parse_ctx *p, const char *s, const char *n, const char *v,
+                    char *out)
+{
+    if (strlen(v) >= FW_PATH_MAX)
+        return fail(p, s, n, v, "path too long; fix: use a path shorter than "
+                    "%d characters", FW_PATH_MAX);
+    fw_resolve_path(out, FW_PATH_MAX, p->path, v);
+    return 1;
+}
+
+static int run_parse(parse_ctx *p, ini_handler h)
+{
+    FILE *f = fopen(p->path, "r");
+    int rc;
+    if (!f) {
+        int e = errno;
+        if (p->err && p->errlen)
+            snprintf(p->err, p->errlen, "%s: cannot open: %s", p->path,
+                     strerror(e));
+        return -e;
+    }
+    rc = ini_parse_file(f, h, p);
+    fclose(f);
+    if (p->failed) {
+        if (p->err && p->errlen)
+            snprintf(p->err, p->errlen, "%s:%d: %s", p->path, rc, p->why);
+        return -EINVAL;
+    }
+    if (rc != 0) {
+        if (p->err && p->errlen)
+            snprintf(p->err, p->errlen, "%s:%d: not valid INI; fix: write "
+                     "[section] lines and key = value lines only", p->path, rc);
+        return -EINVAL;
+    }
+    return 0;
+}
+
+/* ---- runtime config ------------------------------------------------------ */
+
+void fw_config_default(fw_config *c)
+{
+    memset(c, 0, sizeof *c);
+    strcpy(c->i2c, "/dev/i2c-1");
+    c->pca9685_address = 0x40;
+    c->pca9685_osc_hz = 25000000.0;
+    c->range_sensor = 0;
+    c->range_address = 0x29;
+    c->rate_hz = 50.0;
+    c->overrun_limit = 10;
+    c->i2c_retries = 3;
+    c->log_interval_s = 10.0;
+    c->bias_s = 1.0;
+    c->attitude_kp = 2.0;
+    c->tilt_limit_rad = 40.0 * DEG2RAD;
+    c->after_stop = FW_AFTER_EXIT;
+    c->level_rad = 10.0 * DEG2RAD;
+    c->still_rad_s = 10.0 * DEG2RAD;
+    c->still_s = 2.0;
+    c->rest_hold_s = 0.5;
+    strcpy(c->robot, "/etc/needsbot/robot.ini");
+    strcpy(c->calibration, "/etc/needsbot/servo_calibration.ini");
+    strcpy(c->imu, "/etc/needsbot/imu.ini");
+    strcpy(c->policy, "/var/lib/needsbot/policy.nlp");
+    strcpy(c->checkpoint, "/var/lib/needsbot/checkpoint.nlp");
+    c->exploration_cap = 0.1;
+    c->checkpoint_interval_s = 60.0;
+    c->episode_actions = 1000;
+    c->success_distance_m = 1.0;
+    c->growth_source = FW_GROWTH_ESTIMATE;
+    c->growth_estimate_mps = 0.058;
+    c->seed = 1;
+}
+
+static int config_handler(void *user, const char *s, const char *n,
+                          const char *v)
+{
+    parse_ctx *p = user;
+    fw_config *c = p->target;
+    unsigned long u;
+    double d;
+    if (p->failed)
+        return 0;
+#define IS(sec, key) (!strcmp(s, sec) && !strcmp(n, key))
+    if (IS("bus", "i2c")) {
+        if (strncmp(v, "/dev/", 5) && strcmp(v, "emu") && strcmp(v, "stdio") &&
+            strncmp(v, "unix:", 5))
+            return fail(p, s, n, v, "unknown bus; fix: /dev/i2c-1 (the Pi's "
+                        "header bus), emu, stdio or unix:/path/to/bridge.sock");
+        if (strlen(v) >= sizeof c->i2c)
+            return fail(p, s, n, v, "too long; fix: a shorter path");
+        strcpy(c->i2c, v);
+    } else if (IS("bus", "pca9685_address")) {
+        if (!get_ulong(p, s, n, v, 0x40, 0x7f, &u)) return 0;
+        c->pca9685_address = (uint16_t)u;
+    } else if (IS("bus", "pca9685_osc_hz")) {
+        if (!get_double(p, s, n, v, 20e6, 30e6, &c->pca9685_osc_hz)) return 0;
+    } else if (IS("bus", "range_sensor")) {
+        if (!strcmp(v, "none")) c->range_sensor = 0;
+        else if (!strcmp(v, "vl53l0x")) c->range_sensor = 1;
+        else return fail(p, s, n, v, "unknown sensor; fix: none or vl53l0x");
+    } else if (IS("bus", "range_address")) {
+        if (!get_ulong(p, s, n, v, 0x08, 0x77, &u)) return 0;
+        c->range_address = (uint16_t)u;
+    } else if (IS("loop", "rate_hz")) {
+        if (!get_double(p, s, n, v, 1.0, 500.0, &c->rate_hz)) return 0;
+    } else if (IS("loop", "overrun_limit")) {
+        if (!get_ulong(p, s, n, v, 1, 1000, &u)) return 0;
+        c->overrun_limit = (unsigned)u;
+    } else if (IS("loop", "i2c_retries")) {
+        if (!get_ulong(p, s, n, v, 0, 20, &u)) return 0;
+        c->i2c_retries = (unsigned)u;
+    } else if (IS("loop", "log_interval_s")) {
+        if (!get_double(p, s, n, v, 0.1, 3600.0, &c->log_interval_s)) return 0;
+    } else if (IS("loop", "max_ticks")) {
+        if (!get_ulong(p, s, n, v, 0, 0xffffffffUL, &u)) return 0;
+        c->max_ticks = u;
+    } else if (IS("loop", "bias_s")) {
+        if (!get_double(p, s, n, v, 0.0, 30.0, &c->bias_s)) return 0;
+    } else if (IS("loop", "attitude_kp")) {
+        if (!get_double(p, s, n, v, 0.0, 50.0, &c->attitude_kp)) return 0;
+    } else if (IS("safety", "tilt_limit_deg")) {
+        if (!get_double(p, s, n, v, 5.0, 89.0, &d)) return 0;
+        c->tilt_limit_rad = d * DEG2RAD;
+    } else if (IS("safety", "after_stop")) {
+        if (!strcmp(v, "exit")) c->after_stop = FW_AFTER_EXIT;
+        else if (!strcmp(v, "wait_level")) c->after_stop = FW_AFTER_WAIT_LEVEL;
+        else return fail(p, s, n, v, "unknown action; fix: exit (systemd "
+                         "restarts the service) or wait_level (resume when "
+                         "level and still)");
+    } else if (IS("safety", "level_deg")) {
+        if (!get_double(p, s, n, v, 0.5, 45.0, &d)) return 0;
+        c->level_rad = d * DEG2RAD;
+    } else if (IS("safety", "still_dps")) {
+        if (!get_double(p, s, n, v, 0.1, 180.0, &d)) return 0;
+        c->still_rad_s = d * DEG2RAD;
+    } else if (IS("safety", "still_s")) {
+        if (!get_double(p, s, n, v, 0.0, 600.0, &c->still_s)) return 0;
+    } else if (IS("safety", "rest_hold_s")) {
+        if (!get_double(p, s, n, v, 0.0, 10.0, &c->rest_hold_s)) return 0;
+    } else if (IS("paths", "robot")) {
+        return get_path(p, s, n, v, c->robot);
+    } else if (IS("paths", "calibration")) {
+        return get_path(p, s, n, v, c->calibration);
+    } else if (IS("paths", "imu")) {
+        return get_path(p, s, n, v, c->imu);
+    } else if (IS("paths", "policy")) {
+        return get_path(p, s, n, v, c->policy);
+    } else if (IS("paths", "checkpoint")) {
+        return get_path(p, s, n, v, c->checkpoint);
+    } else if (IS("paths", "task")) {
+        return get_path(p, s, n, v, c->task);
+    } else if (IS("paths", "log_csv")) {
+        return get_path(p, s, n, v, c->log_csv);
+    } else if (IS("learn", "enabled")) {
+        return get_bool(p, s, n, v, &c->learn);
+    } else if (IS("learn", "exploration_cap")) {
+        if (!get_double(p, s, n, v, 0.0, 1.0, &c->exploration_cap)) return 0;
+    } else if (IS("learn", "checkpoint_interval_s")) {
+        if (!get_double(p, s, n, v, 1.0, 86400.0, &c->checkpoint_interval_s))
+            return 0;
+    } else if (IS("learn", "episode_actions")) {
+        if (!get_ulong(p, s, n, v, 1, 1000000, &u)) return 0;
+        c->episode_actions = (unsigned)u;
+    } else if (IS("learn", "success_distance_m")) {
+        if (!get_double(p, s, n, v, 0.05, 100.0, &c->success_distance_m))
+            return 0;
+    } else if (IS("learn", "growth_source")) {
+        if (!strcmp(v, "estimate")) c->growth_source = FW_GROWTH_ESTIMATE;
+        else if (!strcmp(v, "range")) c->growth_source = FW_GROWTH_RANGE;
+        else return fail(p, s, n, v, "unknown source; fix: range (needs "
+                         "[bus] range_sensor = vl53l0x) or estimate");
+    } else if (IS("learn", "growth_estimate_mps")) {
+        if (!get_double(p, s, n, v, 0.0, 2.0, &c->growth_estimate_mps))
+            return 0;
+    } else if (IS("learn", "seed")) {
+        if (!get_ulong(p, s, n, v, 0, 0xffffffffUL, &u)) return 0;
+        c->seed = u;
+    } else {
+        return fail(p, s, n, v, "unknown key; fix: remove it or check the "
+                    "spelling against firmware/config/needsbot.ini");
+    }
+#undef IS
+    return 1;
+}
+
+int fw_config_load(fw_config *c, const char *path, char *err, size_t errlen)
+{
+    parse_ctx p;
+    memset(&p, 0, sizeof p);
+    p.path = path;
+    p.err = err;
+    p.errlen = errlen;
+    p.target = c;
+    return run_parse(&p, config_handler);
+}
+
+int fw_config_check(const fw_config *c, char *err, size_t errlen)
+{
+    if (c->learn && c->growth_source == FW_GROWTH_RANGE && !c->range_sensor) {
+        snprintf(err, errlen, "[learn] growth_source = range but [bus] "
+                 "range_sensor = none; fix: set range_sensor = vl53l0x or "
+                 "growth_source = estimate");
+        return -EINVAL;
+    }
+    if (c->learn && !c->checkpoint[0]) {
+        snprintf(err, errlen, "[paths] checkpoint is empty but learning is "
+                 "on; fix: give a checkpoint path (e.g. "
+                 "/var/lib/needsbot/checkpoint.nlp)");
+        return -EINVAL;
+    }
+    if (!c->policy[0] && !c->checkpoint[0]) {
+        snprintf(err, errlen, "[paths] policy is empty; fix: give the policy "
+                 "file trained in simulation (python -m trainer quadruped)");
+        return -EINVAL;
+    }
+    return 0;
+}
+
+/* ---- servo calibration ------------------------------------------------------ */
+
+static int servo_handler(void *user, const char *s, const char *n,
+                         const char *v)
+{
+    parse_ctx *p = user;
+    fw_calibration *cal = p->target;
+    fw_servo *sv;
+    unsigned long u;
+    double d;
+    int j;
+    if (p->failed)
+        return 0;
+    if (strncmp(s, "servo.", 6) != 0)
+        return fail(p, s, n, v, "unknown section; fix: sections are "
+                    "[servo.<joint>], e.g. [servo.fl_hip]");
+    j = fw_joint_index(s + 6);
+    if (j < 0)
+        return fail(p, s, n, v, "unknown joint; fix: one of fl_abd fl_hip "
+                    "fl_knee fr_abd ... rr_knee");
+    sv = &cal->servo[j];
+    if (!(cal->seen & (1u << j))) {
+        cal->seen |= 1u << j;
+        sv->channel = -1;
+        sv->center_us = sv->min_us = sv->max_us = sv->us_per_rad = 0.0;
+        sv->direction = 0;
+    }
+    if (!strcmp(n, "channel")) {
+        if (!get_ulong(p, s, n, v, 0, 15, &u)) return 0;
+        sv->channel = (int)u;
+    } else if (!strcmp(n, "center_us")) {
+        return get_double(p, s, n, v, 400.0, 2600.0, &sv->center_us);
+    } else if (!strcmp(n, "direction")) {
+        if (!strcmp(v, "1") || !strcmp(v, "+1")) sv->direction = 1;
+        else if (!strcmp(v, "-1")) sv->direction = -1;
+        else return fail(p, s, n, v, "fix: 1 or -1 (sign from joint angle "
+                         "to pulse)");
+    } else if (!strcmp(n, "us_per_rad")) {
+        if (!get_double(p, s, n, v, 1.0, 5000.0, &d)) return 0;
+        sv->us_per_rad = d;
+    } else if (!strcmp(n, "min_us")) {
+        return get_double(p, s, n, v, 400.0, 2600.0, &sv->min_us);
+    } else if (!strcmp(n, "max_us")) {
+        return get_double(p, s, n, v, 400.0, 2600.0, &sv->max_us);
+    } else {
+        return fail(p, s, n, v, "unknown key; fix: channel, center_us, "
+                    "direction, us_per_rad, min_us, max_us");
+    }
+    return 1;
+}
+
+int fw_servo_load(fw_calibration *cal, const char *path, char *err,
+                  size_t errlen)
+{
+    parse_ctx p;
+    int rc, j, k;
+    memset(cal, 0, sizeof *cal);
+    memset(&p, 0, sizeof p);
+    p.path = path;
+    p.err = err;
+    p.errlen = errlen;
+    p.target = cal;
+    rc = run_parse(&p, servo_handler);
+    if (rc < 0)
+        return rc;
+    for (j = 0; j < FW_JOINTS; j++) {
+        const fw_servo *sv = &cal->servo[j];
+        const char *what = NULL;
+        if (!(cal->seen & (1u << j)))
+            what = "section missing; fix: calibrate it (python -m "
+                   "tools.servo_cal) or add the section";
+        else if (sv->channel < 0) what = "channel missing";
+        else if (sv->direction == 0) what = "direction missing (1 or -1)";
+        else if (sv->us_per_rad <= 0.0) what = "us_per_rad missing";
+        else if (!(sv->min_us > 0.0 && sv->max_us > 0.0))
+            what = "min_us / max_us missing";
+        else if (!(sv->min_us < sv->max_us))
+            what = "min_us >= max_us; fix: min_us must be below max_us";
+        else if (!(sv->center_us >= sv->min_us && sv->center_us <= sv->max_us))
+            what = "center_us outside min_us..max_us; fix: recalibrate";
+        for (k = 0; !what && k < j; k++)
+            if (cal->servo[k].channel == sv->channel)
+                what = "channel used twice; fix: one channel per joint";
+        if (what) {
+            snprintf(err, errlen, "%s: [servo.%s]: %s", path,
+                     fw_joint_names[j], what);
+            return -EINVAL;
+        }
+    }
+    return 0;
+}
+
+/* ---- IMU settings ---------------------------------------------------------- */
+
+static int imu_handler(void *user, const char *s, const char *n,
+                       const char *v)
+{
+    parse_ctx *p = user;
+    mpu_config *m = p->target;
+    unsigned long u;
+    static const char *axes = "xyz";
+    if (p->failed)
+        return 0;
+    if (!strcmp(s, "imu")) {
+        if (!strcmp(n, "type")) {
+            if (!strcmp(v, "auto")) m->type = MPU_AUTO;
+            else if (!strcmp(v, "mpu6050")) m->type = MPU_6050;
+            else if (!strcmp(v, "mpu6500")) m->type = MPU_6500;
+            else if (!strcmp(v, "mpu9250")) m->type = MPU_9250;
+            else return fail(p, s, n, v, "unknown IMU; fix: auto, mpu6050, "
+                             "mpu6500 or mpu9250");
+        } else if (!strcmp(n, "bus")) {
+            if (!get_ulong(p, s, n, v, 0, 255, &u)) return 0;
+        } else if (!strcmp(n, "address")) {
+            if (!get_ulong(p, s, n, v, 0x68, 0x69, &u)) return 0;
+            m->address = (uint16_t)u;
+        } else if (!strcmp(n, "sample_rate_hz")) {
+            if (!get_ulong(p, s, n, v, 4, 1000, &u)) return 0;
+            m->sample_rate_hz = (unsigned)u;
+        } else if (!strcmp(n, "gyro_range_dps")) {
+            if (fw_parse_ulong(v, &u) < 0 ||
+                (u != 250 && u != 500 && u != 1000 && u != 2000))
+                return fail(p, s, n, v, "fix: 250, 500, 1000 or 2000");
+            m->gyro_range_dps = (unsigned)u;
+        } else if (!strcmp(n, "accel_range_g")) {
+            if (fw_parse_ulong(v, &u) < 0 ||
+                (u != 2 && u != 4 && u != 8 && u != 16))
+                return fail(p, s, n, v, "fix: 2, 4, 8 or 16");
+            m->accel_range_g = (unsigned)u;
+        } else if (!strcmp(n, "dlpf_hz")) {
+            if (fw_parse_ulong(v, &u) < 0 || mpu_dlpf_cfg_for_hz((unsigned)u) < 0)
+                return fail(p, s, n, v, "fix: 260, 184, 94, 44, 21, 10 or 5");
+            m->dlpf_hz = (unsigned)u;
+        } else {
+            return fail(p, s, n, v, "unknown key; fix: type, bus, address, "
+                        "sample_rate_hz, gyro_range_dps, accel_range_g, "
+                        "dlpf_hz");
+        }
+        return 1;
+    }
+    if (!strcmp(s, "calibration")) {
+        const char *ax = NULL;
+        double *dst = NULL, lo = -1e3, hi = 1e3;
+        if (!strcmp(n, "calibrated"))
+            return get_bool(p, s, n, v, &m->calibrated);
+        if (!strncmp(n, "gyro_bias_", 10) && strlen(n) == 11 &&
+            (ax = strchr(axes, n[10])) != NULL) {
+            dst = &m->gyro_bias[ax - axes]; lo = -1.0; hi = 1.0;
+        } else if (!strncmp(n, "accel_offset_", 13) && strlen(n) == 14 &&
+                   (ax = strchr(axes, n[13])) != NULL) {
+            dst = &m->accel_offset[ax - axes]; lo = -5.0; hi = 5.0;
+        } else if (!strncmp(n, "accel_scale_", 12) && strlen(n) == 13 &&
+                   (ax = strchr(axes, n[12])) != NULL) {
+            dst = &m->accel_scale[ax - axes]; lo = 0.5; hi = 1.5;
+        }
+        if (!dst)
+            return fail(p, s, n, v, "unknown key; fix: gyro_bias_x|y|z, "
+                        "accel_offset_x|y|z, accel_scale_x|y|z, calibrated");
+        return get_double(p, s, n, v, lo, hi, dst);
+    }
+    return fail(p, s, n, v, "unknown section; fix: [imu] or [calibration]");
+}
+
+int fw_imu_load(mpu_config *m, const char *path, char *err, size_t errlen)
+{
+    parse_ctx p;
+    mpu_config_default(m);
+    memset(&p, 0, sizeof p);
+    p.path = path;
+    p.err = err;
+    p.errlen = errlen;
+    p.target = m;
+    return run_parse(&p, imu_handler);
+}

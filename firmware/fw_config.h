@@ -1,0 +1,120 @@
+/*
+ * fw_config.h - the firmware's configuration files, all INI parsed with
+ * inih:
+ *   runtime config   (firmware/config/needsbot.ini)   fw_config_load
+ *   servo calibration (written by tools/, [servo.<joint>]) fw_servo_load
+ *   IMU settings     (written by tools/imu, [imu] + [calibration]) fw_imu_load
+ * The robot description (shared/robot.ini) is read with nl_quad's key
+ * table (fw_robot_load in fw_robot.c).
+ *
+ * A bad value is refused: the loaders return -EINVAL and write into err a
+ * line naming the file, line, section, key, the problem and the fix.
+ */
+#ifndef FW_CONFIG_H
+#define FW_CONFIG_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "mpu.h"
+
+#define FW_JOINTS 12
+#define FW_PATH_MAX 512
+#define FW_ERR_MAX 512
+
+/* Joint names in the project's fixed order (index 0..11). */
+extern const char *const fw_joint_names[FW_JOINTS];
+/* Index of a joint name, -1 if unknown. */
+int fw_joint_index(const char *name);
+
+enum fw_after_stop { FW_AFTER_EXIT = 0, FW_AFTER_WAIT_LEVEL = 1 };
+enum fw_growth_source { FW_GROWTH_ESTIMATE = 0, FW_GROWTH_RANGE = 1 };
+
+typedef struct fw_config {
+    /* [bus] */
+    char i2c[FW_PATH_MAX];        /* /dev/i2c-N | emu | stdio | unix:PATH */
+    uint16_t pca9685_address;
+    double pca9685_osc_hz;
+    int range_sensor;             /* 0 none, 1 vl53l0x */
+    uint16_t range_address;
+    /* [loop] */
+    double rate_hz;
+    unsigned overrun_limit;       /* consecutive overruns -> safe stop */
+    unsigned i2c_retries;         /* extra tries of a failed transaction */
+    double log_interval_s;        /* timing statistics line period */
+    uint64_t max_ticks;           /* 0 = run until stopped */
+    double bias_s;                /* start-up gyro bias window */
+    double attitude_kp;           /* Mahony gain */
+    /* [safety] */
+    double tilt_limit_rad;
+    int after_stop;               /* enum fw_after_stop */
+    double level_rad;             /* wait_level: |roll|,|pitch| below */
+    double still_rad_s;           /* wait_level: |rates| below */
+    double still_s;               /* ... for this long */
+    double rest_hold_s;           /* hold the rest pose before PWM off */
+    /* [paths] (relative paths resolved against the config's folder) */
+    char robot[FW_PATH_MAX];
+    char calibration[FW_PATH_MAX];
+    char imu[FW_PATH_MAX];
+    char policy[FW_PATH_MAX];
+    char checkpoint[FW_PATH_MAX];
+    char task[FW_PATH_MAX];       /* the policy's [sense]/[primitives] INI;
+                                     "" = the policy path with .ini */
+    char log_csv[FW_PATH_MAX];    /* "" = no CSV log */
+    /* [learn] */
+    int learn;                    /* also set by --learn */
+    double exploration_cap;       /* 0..1 */
+    double checkpoint_interval_s;
+    unsigned episode_actions;     /* actions before an episode ends */
+    double success_distance_m;    /* an episode succeeds after this far */
+    int growth_source;            /* enum fw_growth_source */
+    double growth_estimate_mps;   /* forward speed assumed while walking */
+    uint64_t seed;
+} fw_config;
+
+/* Defaults (as in firmware/config/needsbot.ini). */
+void fw_config_default(fw_config *c);
+/* Load path over the defaults.  0, -ENOENT/-EACCES (file), or -EINVAL with
+ * the reason in err. */
+int fw_config_load(fw_config *c, const char *path, char *err, size_t errlen);
+/* Check cross-field consistency (after overrides).  0 or -EINVAL + err. */
+int fw_config_check(const fw_config *c, char *err, size_t errlen);
+
+/* ---- servo calibration -------------------------------------------------- */
+
+typedef struct fw_servo {
+    int channel;                  /* PCA9685 output 0..15 */
+    double center_us;             /* pulse at joint angle 0 */
+    int direction;                /* +1 / -1 */
+    double us_per_rad;
+    double min_us, max_us;        /* hard pulse limits, never exceeded */
+} fw_servo;
+
+typedef struct fw_calibration {
+    fw_servo servo[FW_JOINTS];
+    unsigned seen;                /* bit i: [servo.<joint i>] present */
+} fw_calibration;
+
+/* Load and check a servo calibration: all 12 joints, channels 0..15 and
+ * distinct, direction +-1, us_per_rad > 0, 400 <= min_us < center_us <
+ * max_us <= 2600.  0, -ENOENT, or -EINVAL + err. */
+int fw_servo_load(fw_calibration *cal, const char *path, char *err,
+                  size_t errlen);
+
+/* ---- IMU settings --------------------------------------------------------- */
+
+/* Load the IMU settings INI into *m (over mpu_config_default).  0,
+ * -ENOENT, or -EINVAL + err. */
+int fw_imu_load(mpu_config *m, const char *path, char *err, size_t errlen);
+
+/* ---- helpers shared with fw_robot.c -------------------------------------- */
+
+/* Parse a whole string as a double / unsigned long (base 0: 0x.. ok).
+ * 0 or -EINVAL. */
+int fw_parse_double(const char *s, double *out);
+int fw_parse_ulong(const char *s, unsigned long *out);
+/* Resolve path relative to the folder of base (unchanged when absolute or
+ * base has no folder) into out. */
+void fw_resolve_path(char *out, size_t cap, const char *base, const char *path);
+
+#endif /* FW_CONFIG_H */

@@ -1,0 +1,162 @@
+/*
+ * fw_robot.c - robot.ini and policy task settings through nl_quad's key
+ * tables; servo pulse limits.
+ */
+#include "fw_robot.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <ini.h>
+
+typedef struct robot_ctx {
+    nl_quad_robot *r;
+    nl_quad_sense_cfg *sense;
+    nl_quad_primset *prims;
+    int pass;                 /* task: 0 finds the set, 1 sets the keys */
+    int status;               /* first nl_quad status != OK */
+    char what[300];
+} robot_ctx;
+
+static int robot_handler(void *user, const char *s, const char *n,
+                         const char *v)
+{
+    robot_ctx *c = user;
+    int rc;
+    if (c->status)
+        return 0;
+    rc = nl_quad_robot_set(c->r, s, n, v);
+    if (rc != NL_QUAD_OK) {
+        c->status = rc;
+        snprintf(c->what, sizeof c->what, "[%s] %s = %s: %s", s, n, v,
+                 nl_quad_strerror(rc));
+        return 0;
+    }
+    return 1;
+}
+
+static int open_parse(const char *path, ini_handler h, void *user, int *line)
+{
+    FILE *f = fopen(path, "r");
+    if (!f)
+        return -errno;
+    *line = ini_parse_file(f, h, user);
+    fclose(f);
+    return 0;
+}
+
+int fw_robot_load(nl_quad_robot *r, const char *path, char *err,
+                  size_t errlen)
+{
+    robot_ctx c;
+    const char *sec = NULL, *key = NULL;
+    int line = 0, rc;
+    memset(&c, 0, sizeof c);
+    c.r = r;
+    nl_quad_robot_init(r);
+    rc = open_parse(path, robot_handler, &c, &line);
+    if (rc < 0) {
+        snprintf(err, errlen, "%s: cannot open the robot description: %s; "
+                 "fix: set [paths] robot to shared/robot.ini's installed copy",
+                 path, strerror(-rc));
+        return rc;
+    }
+    if (c.status) {
+        snprintf(err, errlen, "%s:%d: %s", path, line, c.what);
+        return -EINVAL;
+    }
+    if (line) {
+        snprintf(err, errlen, "%s:%d: not valid INI", path, line);
+        return -EINVAL;
+    }
+    rc = nl_quad_robot_check(r, &sec, &key);
+    if (rc != NL_QUAD_OK) {
+        snprintf(err, errlen, "%s: [%s] %s: %s", path, sec ? sec : "?",
+                 key ? key : "?", nl_quad_strerror(rc));
+        return -EINVAL;
+    }
+    return 0;
+}
+
+static int task_handler(void *user, const char *s, const char *n,
+                        const char *v)
+{
+    robot_ctx *c = user;
+    int rc;
+    if (c->status)
+        return 0;
+    if (strcmp(s, "sense") && strcmp(s, "primitives"))
+        return 1;                    /* the trainer's other sections */
+    if (c->pass == 0) {
+        if (!strcmp(s, "primitives") && !strcmp(n, "set"))
+            rc = nl_quad_task_set(NULL, c->prims, s, n, v);
+        else
+            return 1;
+    } else {
+        rc = nl_quad_task_set(c->sense, c->prims, s, n, v);
+    }
+    if (rc != NL_QUAD_OK) {
+        c->status = rc;
+        snprintf(c->what, sizeof c->what, "[%s] %s = %s: %s", s, n, v,
+                 nl_quad_strerror(rc));
+        return 0;
+    }
+    return 1;
+}
+
+int fw_task_load(nl_quad_sense_cfg *sense, nl_quad_primset *prims,
+                 const char *path, char *err, size_t errlen)
+{
+    robot_ctx c;
+    int line = 0, rc;
+    uint32_t set;
+    memset(&c, 0, sizeof c);
+    c.sense = sense;
+    c.prims = prims;
+    /* Pass 0: which primitive set, so its defaults go in first. */
+    nl_quad_primset_default(prims, NL_QUAD_SET_LEG);
+    rc = open_parse(path, task_handler, &c, &line);
+    if (rc < 0) {
+        snprintf(err, errlen, "%s: cannot open the policy's task settings: "
+                 "%s; fix: copy the .ini the trainer wrote beside the policy, "
+                 "or set [paths] task", path, strerror(-rc));
+        return rc;
+    }
+    if (c.status || line) {
+        snprintf(err, errlen, "%s:%d: %s", path, line,
+                 c.status ? c.what : "not valid INI");
+        return -EINVAL;
+    }
+    set = prims->set;
+    nl_quad_primset_default(prims, set);
+    nl_quad_sense_default(sense, set);
+    c.pass = 1;
+    open_parse(path, task_handler, &c, &line);
+    if (c.status || line) {
+        snprintf(err, errlen, "%s:%d: %s", path, line,
+                 c.status ? c.what : "not valid INI");
+        return -EINVAL;
+    }
+    return 0;
+}
+
+double fw_joint_pulse(const nl_quad_robot *r, const fw_calibration *cal,
+                      int j, double q, int *clamped)
+{
+    const fw_servo *s = &cal->servo[j];
+    double us;
+    int c = 0;
+    if (q != q) {
+        q = r->rest_rad[j];          /* NaN never reaches a servo */
+        c = 1;
+    }
+    if (q < r->lower_rad[j]) { q = r->lower_rad[j]; c = 1; }
+    if (q > r->upper_rad[j]) { q = r->upper_rad[j]; c = 1; }
+    us = s->center_us + s->direction * s->us_per_rad * q;
+    if (us < s->min_us) { us = s->min_us; c = 1; }
+    if (us > s->max_us) { us = s->max_us; c = 1; }
+    if (clamped)
+        *clamped = c;
+    return us;
+}

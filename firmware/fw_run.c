@@ -1,0 +1,835 @@
+/*
+ * fw_run.c - the needsbot runtime loop.
+ */
+#include "fw_run.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "fw_log.h"
+
+#define NS 1000000000ull
+
+const char *fw_stop_name(int stop)
+{
+    switch (stop) {
+    case FW_STOP_NONE: return "none";
+    case FW_STOP_MAX_TICKS: return "tick limit reached";
+    case FW_STOP_SIGNAL: return "signal";
+    case FW_STOP_TILT: return "tilt beyond the limit";
+    case FW_STOP_IMU: return "IMU failure";
+    case FW_STOP_PWM: return "PCA9685 failure";
+    case FW_STOP_OVERRUN: return "repeated deadline overruns";
+    case FW_STOP_BRIDGE: return "SITL bridge failure";
+    default: return "unknown";
+    }
+}
+
+int fw_exit_code(int stop)
+{
+    switch (stop) {
+    case FW_STOP_NONE:
+    case FW_STOP_MAX_TICKS:
+    case FW_STOP_SIGNAL: return 0;
+    case FW_STOP_TILT: return 3;
+    case FW_STOP_IMU: return 4;
+    case FW_STOP_PWM: return 5;
+    case FW_STOP_OVERRUN: return 6;
+    default: return 7;
+    }
+}
+
+long fw_rss_kib(void)
+{
+    long pages = 0, rss = 0;
+    FILE *f = fopen("/proc/self/statm", "r");
+    if (!f)
+        return 0;
+    if (fscanf(f, "%ld %ld", &pages, &rss) != 2)
+        rss = 0;
+    fclose(f);
+    return rss * (sysconf(_SC_PAGESIZE) / 1024);
+}
+
+static uint64_t mono_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (uint64_t)ts.tv_sec * NS + (uint64_t)ts.tv_nsec;
+}
+
+static uint64_t cpu_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (uint64_t)ts.tv_sec * NS + (uint64_t)ts.tv_nsec;
+}
+
+static uint64_t now_ns(const fw_runtime *rt)
+{
+    return rt->clock_mode == FW_CLOCK_REAL ? mono_ns() : rt->virt_ns;
+}
+
+/* ---- start-up ------------------------------------------------------------- */
+
+static int file_exists(const char *p)
+{
+    return access(p, F_OK) == 0;
+}
+
+/* Load one policy file into rt->agent_mem (grown as needed). */
+static int load_policy(fw_runtime *rt, const char *path, char *err,
+                       size_t errlen)
+{
+    nl_policy_info info;
+    void *agent = NULL;
+    int rc = nl_policy_file_info(path, &info);
+    if (rc != NL_OK) {
+        snprintf(err, errlen, "%s: %s", path, nl_strerror(rc));
+        return rc;
+    }
+    if (info.kind != NL_KIND_NEEDS) {
+        snprintf(err, errlen, "%s: holds a Q-learning agent; fix: the "
+                 "firmware runs needs-learning policies (train with --algo nl)",
+                 path);
+        return NL_EKIND;
+    }
+    if (info.nl.levels != 2) {
+        snprintf(err, errlen, "%s: has %u need levels; fix: the quadruped "
+                 "task has 2 (basic, growth)", path, info.nl.levels);
+        return NL_EINVAL;
+    }
+    if (info.nl.n_primitives != nl_quad_primset_count(&rt->prims)) {
+        snprintf(err, errlen, "%s: has %u primitives but the task settings "
+                 "(%s) give primitive set %u with %u; fix: use the task .ini "
+                 "written with this policy", path, info.nl.n_primitives,
+                 rt->cfg.task, rt->prims.set,
+                 nl_quad_primset_count(&rt->prims));
+        return NL_EINVAL;
+    }
+    free(rt->agent_mem);
+    rt->agent = NULL;
+    rt->agent_mem = malloc(info.agent_size);
+    if (!rt->agent_mem) {
+        snprintf(err, errlen, "%s: out of memory (%zu bytes)", path,
+                 info.agent_size);
+        return NL_ESPACE;
+    }
+    rc = nl_policy_load(path, NL_KIND_NEEDS, rt->agent_mem, info.agent_size,
+                        &info, &agent);
+    if (rc != NL_OK) {
+        snprintf(err, errlen, "%s: %s", path, nl_strerror(rc));
+        return rc;
+    }
+    rt->agent = agent;
+    snprintf(rt->loaded_from, sizeof rt->loaded_from, "%s", path);
+    return NL_OK;
+}
+
+/* Learning resumes from the checkpoint, then its .bak, then the policy. */
+static int load_agent(fw_runtime *rt, char *err, size_t errlen)
+{
+    char bak[FW_PATH_MAX + 8], why[FW_ERR_MAX];
+    const char *ck = rt->cfg.checkpoint;
+    if (rt->cfg.learn && ck[0]) {
+        snprintf(bak, sizeof bak, "%s.bak", ck);
+        if (file_exists(ck)) {
+            if (load_policy(rt, ck, why, sizeof why) == NL_OK) {
+                fw_log(FW_LOG_NOTE, "resuming from checkpoint %s", ck);
+                return 0;
+            }
+            fw_log(FW_LOG_WARN, "checkpoint unusable: %s; falling back to %s",
+                   why, bak);
+        }
+        if (file_exists(bak)) {
+            if (load_policy(rt, bak, why, sizeof why) == NL_OK) {
+                fw_log(FW_LOG_NOTE, "resuming from backup checkpoint %s", bak);
+                return 0;
+            }
+            fw_log(FW_LOG_WARN, "backup checkpoint unusable: %s; starting "
+                   "from the policy %s", why, rt->cfg.policy);
+        }
+    }
+    if (load_policy(rt, rt->cfg.policy, err, errlen) != NL_OK)
+        return -EINVAL;
+    fw_log(FW_LOG_NOTE, "loaded policy %s", rt->cfg.policy);
+    return 0;
+}
+
+static void builtin_emu_robot(i2c_emu *e, const fw_config *cfg,
+                              const mpu_config *imu)
+{
+    static const double level[3] = {0.0, 0.0, MPU_G}, still[3] = {0, 0, 0};
+    i2c_emu_dev *d;
+    i2c_emu_init(e);
+    i2c_emu_add(e, I2C_EMU_PCA9685, cfg->pca9685_address);
+    d = i2c_emu_add_mpu(e, imu->address ? imu->address : MPU_ADDR_LOW,
+                        MPU_WHO_MPU6050);
+    /* A level, still body until the driver configures the ranges; the
+     * sample is re-encoded for them on the first BIAS tick. */
+    i2c_emu_mpu_set_si(d, level, still);
+    if (cfg->range_sensor) {
+        d = i2c_emu_add(e, I2C_EMU_VL53L0X, cfg->range_address);
+        d->range_mm = 1500;
+    }
+}
+
+static int with_retries_read(fw_runtime *rt, mpu_sample *s)
+{
+    unsigned i;
+    int rc = -EIO;
+    for (i = 0; i <= rt->cfg.i2c_retries; i++) {
+        rc = mpu_read(&rt->imu, s);
+        if (rc == 0)
+            return 0;
+    }
+    return rc;
+}
+
+static int write_targets(fw_runtime *rt, const double t[NL_QUAD_JOINTS])
+{
+    unsigned i;
+    int j, c, rc = -EIO;
+    for (j = 0; j < NL_QUAD_JOINTS; j++) {
+        rt->pulse_us[rt->cal.servo[j].channel] =
+            fw_joint_pulse(&rt->robot, &rt->cal, j, t[j], &c);
+        if (c)
+            rt->clamps++;
+    }
+    for (i = 0; i <= rt->cfg.i2c_retries; i++) {
+        rc = pca9685_set_pulses_us(&rt->pwm, rt->pwm_mask, rt->pulse_us);
+        if (rc == 0)
+            return 0;
+    }
+    return rc;
+}
+
+static int all_off(fw_runtime *rt)
+{
+    unsigned i;
+    int rc = -EIO;
+    for (i = 0; i <= rt->cfg.i2c_retries; i++)
+        if ((rc = pca9685_all_off(&rt->pwm)) == 0)
+            return 0;
+    return rc;
+}
+
+int fw_open(fw_runtime *rt, const fw_config *cfg, int clock_mode,
+            i2c_emu *emu, char *err, size_t errlen)
+{
+    char why[FW_ERR_MAX * 2];
+    int rc, j;
+    memset(rt, 0, sizeof *rt);
+    rt->cfg = *cfg;
+    rt->clock_mode = clock_mode;
+    rt->prim = -1;
+    if ((rc = fw_config_check(&rt->cfg, err, errlen)) < 0)
+        return rc;
+    if (!rt->cfg.task[0]) {
+        /* The trainer writes the task settings beside the policy. */
+        char *dot;
+        snprintf(rt->cfg.task, sizeof rt->cfg.task, "%s", rt->cfg.policy);
+        dot = strrchr(rt->cfg.task, '.');
+        if (dot && !strchr(dot, '/'))
+            *dot = 0;
+        strncat(rt->cfg.task, ".ini", sizeof rt->cfg.task - strlen(rt->cfg.task) - 1);
+    }
+    if ((rc = fw_robot_load(&rt->robot, rt->cfg.robot, err, errlen)) < 0)
+        return rc == -ENOENT ? rc : -EINVAL;
+    if ((rc = fw_servo_load(&rt->cal, rt->cfg.calibration, err, errlen)) < 0)
+        return -EINVAL;
+    if ((rc = fw_imu_load(&rt->imu_cfg, rt->cfg.imu, err, errlen)) < 0)
+        return -EINVAL;
+    if ((rc = fw_task_load(&rt->sense, &rt->prims, rt->cfg.task, err, errlen)) < 0)
+        return -EINVAL;
+    for (j = 0; j < NL_QUAD_JOINTS; j++) {
+        if (rt->cal.servo[j].channel != rt->robot.channel[j])
+            fw_log(FW_LOG_WARN, "joint %s: calibration channel %d differs "
+                   "from robot.ini channel %d; using the calibration's",
+                   fw_joint_names[j], rt->cal.servo[j].channel,
+                   (int)rt->robot.channel[j]);
+        rt->pwm_mask |= (uint16_t)(1u << rt->cal.servo[j].channel);
+        rt->targets[j] = rt->robot.rest_rad[j];
+    }
+    if (load_agent(rt, err, errlen) < 0)
+        return -EINVAL;
+    rt->period_ns = (uint64_t)(1e9 / rt->cfg.rate_hz + 0.5);
+
+    /* The bus. */
+    if (emu) {
+        i2c_emu_bus(emu, &rt->bus);
+        rt->emu = emu;
+    } else if (!strcmp(rt->cfg.i2c, "emu")) {
+        rt->emu = malloc(sizeof *rt->emu);
+        if (!rt->emu)
+            return -ENOMEM;
+        rt->emu_owned = 1;
+        builtin_emu_robot(rt->emu, &rt->cfg, &rt->imu_cfg);
+        i2c_emu_bus(rt->emu, &rt->bus);
+    } else if (!strcmp(rt->cfg.i2c, "stdio")) {
+        rc = i2c_pipe_open(&rt->bus, 0, 1, 0);
+    } else if (!strncmp(rt->cfg.i2c, "unix:", 5)) {
+        rc = i2c_pipe_connect(&rt->bus, rt->cfg.i2c + 5);
+    } else {
+        rc = i2c_linux_open(&rt->bus, rt->cfg.i2c);
+    }
+    if (rc < 0) {
+        snprintf(err, errlen, "cannot open I2C bus %s: %s; fix: %s",
+                 rt->cfg.i2c, strerror(-rc),
+                 rc == -ENOENT ? "enable I2C (sudo raspi-config nonint "
+                 "do_i2c 0) and check [bus] i2c" :
+                 rc == -EACCES ? "run as root or add the user to group i2c" :
+                 "check [bus] i2c and that the SITL bridge is running");
+        return rc;
+    }
+    if (i2c_is_pipe(&rt->bus))
+        rt->clock_mode = FW_CLOCK_SITL;
+    else if (rt->clock_mode == FW_CLOCK_SITL) {
+        snprintf(err, errlen, "the SITL clock needs a bridge bus; fix: "
+                 "[bus] i2c = stdio or unix:PATH");
+        return -EINVAL;
+    }
+
+    /* Devices. */
+    rc = pca9685_init(&rt->pwm, &rt->bus, rt->cfg.pca9685_address,
+                      rt->cfg.pca9685_osc_hz, rt->robot.control_hz);
+    if (rc < 0) {
+        snprintf(err, errlen, "PCA9685 at 0x%02x on %s: %s; fix: check its "
+                 "wiring (SDA GPIO2, SCL GPIO3, VCC 3.3 V, GND) and [bus] "
+                 "pca9685_address (i2cdetect -y 1)", rt->cfg.pca9685_address,
+                 rt->bus.name, strerror(-rc));
+        return rc;
+    }
+    fw_log(FW_LOG_INFO, "PCA9685 at 0x%02x: prescale %u, %.2f Hz",
+           rt->pwm.addr, rt->pwm.prescale, rt->pwm.actual_hz);
+    rc = mpu_init(&rt->imu, &rt->bus, &rt->imu_cfg);
+    if (rc < 0) {
+        uint8_t who = 0;
+        uint16_t a = rt->imu_cfg.address ? rt->imu_cfg.address : MPU_ADDR_LOW;
+        i2c_read_u8(&rt->bus, a, MPU_REG_WHO_AM_I, &who);
+        if (rc == -ENODEV)
+            snprintf(why, sizeof why, "WHO_AM_I = 0x%02x is not the %s "
+                     "expected; fix: set [imu] type in %.300s (auto, mpu6050, "
+                     "mpu6500, mpu9250) or check the part", who,
+                     mpu_type_name(rt->imu_cfg.type), rt->cfg.imu);
+        else
+            snprintf(why, sizeof why, "%s; fix: check its wiring (SDA, SCL, "
+                     "3.3 V, GND, AD0 sets 0x68/0x69) and [imu] address",
+                     strerror(-rc));
+        snprintf(err, errlen, "IMU on %s: %s", rt->bus.name, why);
+        return rc;
+    }
+    fw_log(FW_LOG_INFO, "IMU %s (WHO_AM_I 0x%02x) at 0x%02x, +-%u g, "
+           "+-%u dps, DLPF %u Hz", mpu_type_name(rt->imu.type),
+           rt->imu.who_am_i, rt->imu.addr, rt->imu_cfg.accel_range_g,
+           rt->imu_cfg.gyro_range_dps, rt->imu_cfg.dlpf_hz);
+    if (rt->emu_owned) {
+        static const double level[3] = {0.0, 0.0, MPU_G}, still[3] = {0, 0, 0};
+        i2c_emu_mpu_set_si(i2c_emu_find(rt->emu, rt->imu.addr), level, still);
+    }
+    if (rt->cfg.range_sensor) {
+        rc = vl53l0x_probe(&rt->range, &rt->bus, rt->cfg.range_address);
+        if (rc < 0) {
+            if (rt->cfg.growth_source == FW_GROWTH_RANGE) {
+                snprintf(err, errlen, "range sensor at 0x%02x: %s; fix: wire "
+                         "the VL53L0X or set [learn] growth_source = estimate",
+                         rt->cfg.range_address, strerror(-rc));
+                return rc;
+            }
+            fw_log(FW_LOG_WARN, "range sensor at 0x%02x: %s; going on "
+                   "without it", rt->cfg.range_address, strerror(-rc));
+        } else {
+            rt->have_range = 1;
+            vl53l0x_start(&rt->range);
+        }
+    }
+    if (rt->cfg.log_csv[0]) {
+        rt->csv = fopen(rt->cfg.log_csv, "w");
+        if (!rt->csv) {
+            snprintf(err, errlen, "%s: cannot write the CSV log: %s; fix: "
+                     "[paths] log_csv", rt->cfg.log_csv, strerror(errno));
+            return -errno;
+        }
+        fprintf(rt->csv, "tick,t_s,phase,roll,pitch,rate_x,rate_y,rate_z,"
+                "progress_m,x0,x1,key,prim,decided,episode,period_us,cpu_us\n");
+    }
+    fw_attitude_init(&rt->att, rt->cfg.attitude_kp, 0.0);
+    /* Learning continues with a capped exploration; otherwise greedy. */
+    nl_set_exploration_cap(rt->agent, rt->cfg.learn ? rt->cfg.exploration_cap
+                                                    : 0.0);
+    fw_timing_reset(&rt->timing, rt->period_ns);
+    fw_timing_reset(&rt->window, rt->period_ns);
+    rt->phase = FW_PHASE_BIAS;
+    return 0;
+}
+
+void fw_close(fw_runtime *rt)
+{
+    if (rt->csv)
+        fclose(rt->csv);
+    rt->csv = NULL;
+    i2c_close(&rt->bus);
+    if (rt->emu_owned)
+        free(rt->emu);
+    rt->emu = NULL;
+    free(rt->agent_mem);
+    rt->agent_mem = NULL;
+    rt->agent = NULL;
+}
+
+/* ---- checkpoints, episodes ------------------------------------------------ */
+
+int fw_checkpoint(fw_runtime *rt)
+{
+    int rc;
+    if (!rt->cfg.checkpoint[0] || !rt->agent)
+        return -EINVAL;
+    rc = nl_policy_save(rt->cfg.checkpoint, NL_KIND_NEEDS, rt->agent);
+    if (rc != NL_OK) {
+        fw_log(FW_LOG_ERR, "checkpoint %s: %s", rt->cfg.checkpoint,
+               nl_strerror(rc));
+        return -EIO;
+    }
+    fw_log(FW_LOG_INFO, "checkpoint saved: %s (episode %u)",
+           rt->cfg.checkpoint, nl_agent_stats(rt->agent)->episode);
+    rt->last_checkpoint_ns = now_ns(rt);
+    return 0;
+}
+
+static void begin_episode(fw_runtime *rt)
+{
+    nl_begin_episode(rt->agent);
+    rt->in_episode = 1;
+    rt->actions = 0;
+    rt->hold_left = 0;
+    rt->episode_ticks = 0;
+    rt->progress_m = 0.0;
+    rt->range_start_mm = rt->range_mm;
+}
+
+static void end_episode(fw_runtime *rt, int failed)
+{
+    if (!rt->in_episode)
+        return;
+    nl_end_episode(rt->agent, rt->key, rt->x, failed);
+    rt->in_episode = 0;
+    rt->episodes++;
+    fw_log(FW_LOG_INFO, "episode end: %s after %u actions, progress %.3f m",
+           failed ? "failed" : "ok", rt->actions, rt->progress_m);
+}
+
+/* Enter HOLD because of `stop`: rest pose now, PWM off after rest_hold_s. */
+static void safe_stop(fw_runtime *rt, int stop, const char *detail)
+{
+    rt->stop = stop;
+    snprintf(rt->stop_text, sizeof rt->stop_text, "%s", detail);
+    fw_log(FW_LOG_ERR, "safe stop: %s: %s", fw_stop_name(stop), detail);
+    end_episode(rt, stop == FW_STOP_TILT);
+    if (rt->cfg.learn)
+        fw_checkpoint(rt);
+    rt->phase = FW_PHASE_HOLD;
+    rt->phase_ticks = 0;
+}
+
+/* ---- one tick --------------------------------------------------------------- */
+
+static int read_replay(fw_runtime *rt)
+{
+    char line[512];
+    double v[6];
+    do {                             /* skip a header and comments */
+        if (!fgets(line, sizeof line, rt->replay))
+            return -1;
+    } while (line[0] == '#' || (line[0] >= 'a' && line[0] <= 'z'));
+    if (sscanf(line, "%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3],
+               &v[4], &v[5]) != 6)
+        return -1;
+    rt->att.roll = v[0];
+    rt->att.pitch = v[1];
+    memcpy(rt->att.rate, v + 2, 3 * sizeof(double));
+    rt->progress_m = v[5];
+    return 0;
+}
+
+static void update_progress(fw_runtime *rt)
+{
+    unsigned mm;
+    if (rt->have_range) {
+        int rc = vl53l0x_poll(&rt->range, &mm);
+        if (rc == 0) {
+            if (mm < VL53L0X_OUT_OF_RANGE_MM) {
+                rt->range_mm = mm;
+                if (!rt->range_valid) {
+                    rt->range_valid = 1;
+                    rt->range_start_mm = mm;
+                }
+            }
+            vl53l0x_start(&rt->range);
+        } else if (rc != -EAGAIN) {
+            fw_log(FW_LOG_WARN, "range sensor: %s; using the estimate from "
+                   "now on", strerror(-rc));
+            rt->have_range = 0;
+        }
+    }
+    if (rt->have_range && rt->range_valid &&
+        rt->cfg.growth_source == FW_GROWTH_RANGE)
+        rt->progress_m = ((double)rt->range_start_mm - rt->range_mm) / 1000.0;
+    else
+        rt->progress_m = rt->cfg.growth_estimate_mps * rt->episode_ticks *
+                         (rt->period_ns / 1e9);
+}
+
+static double tilt_of(double roll, double pitch)
+{
+    double c = cos(roll) * cos(pitch);
+    return acos(c > 1.0 ? 1.0 : c < -1.0 ? -1.0 : c);
+}
+
+static int tick_bias(fw_runtime *rt)
+{
+    uint64_t settle = (uint64_t)(rt->cfg.rest_hold_s * rt->cfg.rate_hz + 0.5);
+    uint64_t sample = (uint64_t)(rt->cfg.bias_s * rt->cfg.rate_hz + 0.5);
+    int rc;
+    if (rt->stop_request && *rt->stop_request) {
+        safe_stop(rt, FW_STOP_SIGNAL, "SIGINT/SIGTERM received during start-up");
+        return 0;
+    }
+    if (rt->phase_ticks == 0) {
+        memcpy(rt->targets, rt->robot.rest_rad, sizeof rt->targets);
+        if ((rc = write_targets(rt, rt->targets)) < 0) {
+            safe_stop(rt, FW_STOP_PWM, strerror(-rc));
+            return 0;
+        }
+        mpu_bias_reset(&rt->bias);
+    }
+    if (!rt->replay) {
+        if ((rc = with_retries_read(rt, &rt->sample)) < 0) {
+            safe_stop(rt, FW_STOP_IMU, strerror(-rc));
+            return 0;
+        }
+        if (rt->phase_ticks >= settle)
+            mpu_bias_add(&rt->bias, &rt->sample);
+    }
+    rt->phase_ticks++;
+    if (rt->phase_ticks < settle + sample && !rt->replay)
+        return 0;
+    if (!rt->replay) {
+        if (sample == 0)
+            ;
+        else if (mpu_bias_finish(&rt->imu, &rt->bias, 0.05, 0.5) == 0)
+            fw_log(FW_LOG_INFO, "gyro bias measured: %.5f %.5f %.5f rad/s",
+                   rt->imu.startup_bias[0], rt->imu.startup_bias[1],
+                   rt->imu.startup_bias[2]);
+        else
+            fw_log(FW_LOG_WARN, "robot not still during the gyro bias "
+                   "measurement; using the calibration file's bias only");
+        fw_attitude_init(&rt->att, rt->cfg.attitude_kp, 0.0);
+    }
+    rt->phase = FW_PHASE_RUN;
+    rt->phase_ticks = 0;
+    rt->range_valid = 0;
+    begin_episode(rt);
+    return 0;
+}
+
+static int tick_run(fw_runtime *rt)
+{
+    double tilt, dt = rt->period_ns / 1e9;
+    int rc;
+    if (rt->stop_request && *rt->stop_request) {
+        safe_stop(rt, FW_STOP_SIGNAL, "SIGINT/SIGTERM received");
+        return 0;
+    }
+    if (rt->replay) {
+        /* One observation per decision (the trainer's env step): held
+         * while the primitive runs. */
+        if (rt->hold_left == 0 && read_replay(rt) < 0) {
+            safe_stop(rt, FW_STOP_MAX_TICKS, "end of the replay file");
+            return 0;
+        }
+    } else {
+        if ((rc = with_retries_read(rt, &rt->sample)) < 0) {
+            char d[128];
+            snprintf(d, sizeof d, "IMU read failed %u times: %s",
+                     rt->cfg.i2c_retries + 1, strerror(-rc));
+            safe_stop(rt, FW_STOP_IMU, d);
+            return 0;
+        }
+        fw_attitude_update(&rt->att, &rt->sample, dt);
+        update_progress(rt);
+    }
+    rt->obs.roll = rt->att.roll;
+    rt->obs.pitch = rt->att.pitch;
+    memcpy(rt->obs.rate, rt->att.rate, sizeof rt->obs.rate);
+    memcpy(rt->obs.accel, rt->sample.accel, sizeof rt->obs.accel);
+    rt->obs.progress_m = rt->progress_m;
+    memcpy(rt->obs.targets, rt->targets, sizeof rt->obs.targets);
+    nl_quad_sense(&rt->robot, &rt->sense, &rt->obs, rt->x, &rt->key);
+
+    tilt = tilt_of(rt->att.roll, rt->att.pitch);
+    if (tilt > rt->cfg.tilt_limit_rad) {
+        char d[128];
+        snprintf(d, sizeof d, "tilt %.1f deg > limit %.1f deg (roll %.1f, "
+                 "pitch %.1f)", tilt * 57.29578, rt->cfg.tilt_limit_rad * 57.29578,
+                 rt->att.roll * 57.29578, rt->att.pitch * 57.29578);
+        safe_stop(rt, FW_STOP_TILT, d);
+        return 0;
+    }
+
+    /* Episode bounds, checked where a new primitive would start (as the
+     * trainer's episode loop does). */
+    if (rt->hold_left == 0 &&
+        (rt->actions >= rt->cfg.episode_actions ||
+         rt->progress_m >= rt->cfg.success_distance_m)) {
+        end_episode(rt, 0);
+        begin_episode(rt);
+        if (rt->cfg.learn && now_ns(rt) - rt->last_checkpoint_ns >=
+            (uint64_t)(rt->cfg.checkpoint_interval_s * 1e9))
+            fw_checkpoint(rt);
+    }
+    rt->decided = 0;
+    if (rt->hold_left == 0) {
+        rt->prim = nl_act(rt->agent, rt->key, rt->x);
+        if (rt->prim < 0) {
+            fw_log(FW_LOG_ERR, "nl_act: %s", nl_strerror(rt->prim));
+            safe_stop(rt, FW_STOP_IMU, "the core refused the step");
+            return 0;
+        }
+        nl_quad_primset_apply(&rt->robot, &rt->prims, (uint32_t)rt->prim,
+                              rt->targets, rt->targets);
+        rt->hold_left = rt->prims.ticks ? rt->prims.ticks : 1;
+        rt->actions++;
+        rt->decisions++;
+        rt->decided = 1;
+    }
+    rt->hold_left--;
+    rt->episode_ticks++;
+    if ((rc = write_targets(rt, rt->targets)) < 0) {
+        char d[128];
+        snprintf(d, sizeof d, "PWM write failed %u times: %s",
+                 rt->cfg.i2c_retries + 1, strerror(-rc));
+        safe_stop(rt, FW_STOP_PWM, d);
+        return 0;
+    }
+    if (rt->cfg.learn && now_ns(rt) - rt->last_checkpoint_ns >=
+        (uint64_t)(rt->cfg.checkpoint_interval_s * 1e9)) {
+        fw_checkpoint(rt);
+        rt->overrun_run = 0;   /* the fsync stall is expected: see fw_run */
+    }
+    return 0;
+}
+
+static int tick_hold(fw_runtime *rt)
+{
+    uint64_t hold = (uint64_t)(rt->cfg.rest_hold_s * rt->cfg.rate_hz + 0.5);
+    int rc;
+    if (rt->phase_ticks == 0 && rt->stop != FW_STOP_PWM) {
+        memcpy(rt->targets, rt->robot.rest_rad, sizeof rt->targets);
+        if ((rc = write_targets(rt, rt->targets)) < 0) {
+            fw_log(FW_LOG_ERR, "rest pose not reached: %s", strerror(-rc));
+            hold = 0;
+        }
+    }
+    if (rt->stop == FW_STOP_PWM)
+        hold = 0;
+    if (rt->phase_ticks++ < hold)
+        return 0;
+    rc = all_off(rt);
+    if (rc < 0)
+        fw_log(FW_LOG_ERR, "PWM off failed: %s (cut the servo power)",
+               strerror(-rc));
+    else
+        fw_log(FW_LOG_NOTE, "servos at rest pose, PWM off");
+    if (rt->cfg.after_stop == FW_AFTER_WAIT_LEVEL &&
+        (rt->stop == FW_STOP_TILT || rt->stop == FW_STOP_OVERRUN)) {
+        fw_log(FW_LOG_NOTE, "waiting until level (< %.1f deg) and still "
+               "(< %.1f deg/s) for %.1f s", rt->cfg.level_rad * 57.29578,
+               rt->cfg.still_rad_s * 57.29578, rt->cfg.still_s);
+        rt->phase = FW_PHASE_WAIT;
+        rt->phase_ticks = 0;
+        rt->still_ticks = 0;
+        return 0;
+    }
+    rt->phase = FW_PHASE_DONE;
+    return rt->stop;
+}
+
+static int tick_wait(fw_runtime *rt)
+{
+    uint64_t need = (uint64_t)(rt->cfg.still_s * rt->cfg.rate_hz + 0.5);
+    int rc, i, still = 1;
+    if (rt->stop_request && *rt->stop_request) {
+        rt->stop = FW_STOP_SIGNAL;
+        fw_log(FW_LOG_NOTE, "signal while waiting; exiting");
+        rt->phase = FW_PHASE_DONE;
+        return rt->stop;
+    }
+    if ((rc = with_retries_read(rt, &rt->sample)) < 0) {
+        rt->stop = FW_STOP_IMU;
+        fw_log(FW_LOG_ERR, "safe stop: IMU failure while waiting: %s",
+               strerror(-rc));
+        rt->phase = FW_PHASE_DONE;
+        return rt->stop;
+    }
+    fw_attitude_update(&rt->att, &rt->sample, rt->period_ns / 1e9);
+    for (i = 0; i < 3; i++)
+        if (fabs(rt->att.rate[i]) > rt->cfg.still_rad_s)
+            still = 0;
+    if (still && fabs(rt->att.roll) < rt->cfg.level_rad &&
+        fabs(rt->att.pitch) < rt->cfg.level_rad)
+        rt->still_ticks++;
+    else
+        rt->still_ticks = 0;
+    rt->phase_ticks++;
+    if (rt->still_ticks >= need) {
+        fw_log(FW_LOG_NOTE, "level and still: resuming");
+        rt->resumes++;
+        rt->stop = FW_STOP_NONE;
+        rt->overrun_run = 0;
+        rt->phase = FW_PHASE_BIAS;
+        rt->phase_ticks = 0;
+    }
+    return 0;
+}
+
+int fw_tick(fw_runtime *rt)
+{
+    int r = 0;
+    if (rt->tick_hook)
+        rt->tick_hook(rt, rt->hook_user);
+    switch (rt->phase) {
+    case FW_PHASE_BIAS: r = tick_bias(rt); break;
+    case FW_PHASE_RUN: r = tick_run(rt); break;
+    case FW_PHASE_HOLD: r = tick_hold(rt); break;
+    case FW_PHASE_WAIT: r = tick_wait(rt); break;
+    default: r = rt->stop ? rt->stop : FW_STOP_MAX_TICKS; break;
+    }
+    rt->tick++;
+    return r;
+}
+
+/* ---- the loop ------------------------------------------------------------------ */
+
+static int wait_until(fw_runtime *rt, uint64_t deadline)
+{
+    if (rt->clock_mode == FW_CLOCK_REAL) {
+        struct timespec ts;
+        ts.tv_sec = (time_t)(deadline / NS);
+        ts.tv_nsec = (long)(deadline % NS);
+        /* Absolute deadline: no drift, no busy wait.  A signal wakes it
+         * early (EINTR); the tick then sees the stop request. */
+        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) == EINTR)
+            if (rt->stop_request && *rt->stop_request)
+                break;
+        return 0;
+    }
+    if (rt->clock_mode == FW_CLOCK_SITL) {
+        uint64_t dt = deadline > rt->virt_ns ? deadline - rt->virt_ns : 0;
+        int rc = i2c_pipe_tick(&rt->bus, dt);
+        if (rc < 0)
+            return rc;
+    }
+    rt->virt_ns = deadline;
+    return 0;
+}
+
+static void csv_line(fw_runtime *rt, uint64_t period_ns, uint64_t cpu)
+{
+    if (!rt->csv)
+        return;
+    fprintf(rt->csv, "%llu,%.3f,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.5f,%.6f,%.6f,"
+            "%llu,%d,%d,%u,%.1f,%.1f\n",
+            (unsigned long long)rt->tick, now_ns(rt) / 1e9, rt->phase,
+            rt->att.roll, rt->att.pitch, rt->att.rate[0], rt->att.rate[1],
+            rt->att.rate[2], rt->progress_m, rt->x[0], rt->x[1],
+            (unsigned long long)rt->key, rt->prim, rt->decided, rt->episodes,
+            period_ns / 1e3, cpu / 1e3);
+}
+
+int fw_run(fw_runtime *rt)
+{
+    uint64_t deadline, prev = 0, t0, t1, c0, c1, period = rt->period_ns;
+    uint64_t log_ns = (uint64_t)(rt->cfg.log_interval_s * 1e9);
+    int r = FW_STOP_NONE, rc;
+    fw_log(FW_LOG_NOTE, "start: %s, %.0f Hz, %s clock, %s, policy %s, "
+           "RSS %ld KiB", rt->bus.name, rt->cfg.rate_hz,
+           rt->clock_mode == FW_CLOCK_REAL ? "real" :
+           rt->clock_mode == FW_CLOCK_SITL ? "SITL" : "virtual",
+           rt->cfg.learn ? "learning" : "greedy", rt->loaded_from,
+           fw_rss_kib());
+    deadline = now_ns(rt) + period;
+    rt->last_log_ns = now_ns(rt);
+    rt->last_checkpoint_ns = now_ns(rt);
+    for (;;) {
+        if (rt->cfg.max_ticks && rt->tick >= rt->cfg.max_ticks &&
+            rt->phase != FW_PHASE_HOLD && rt->phase != FW_PHASE_DONE) {
+            if (rt->phase == FW_PHASE_WAIT) {
+                r = rt->stop;
+                break;
+            }
+            safe_stop(rt, FW_STOP_MAX_TICKS, "tick limit reached");
+        }
+        if ((rc = wait_until(rt, deadline)) < 0) {
+            /* The bridge is gone: nothing to command any more. */
+            fw_log(FW_LOG_ERR, "safe stop: %s: %s", fw_stop_name(FW_STOP_BRIDGE),
+                   strerror(-rc));
+            end_episode(rt, 0);
+            if (rt->cfg.learn)
+                fw_checkpoint(rt);
+            r = rt->stop = FW_STOP_BRIDGE;
+            break;
+        }
+        t0 = now_ns(rt);
+        c0 = cpu_ns();
+        if (prev) {
+            fw_timing_period(&rt->timing, t0 - prev);
+            fw_timing_period(&rt->window, t0 - prev);
+        }
+        r = fw_tick(rt);
+        c1 = cpu_ns();
+        fw_timing_cpu(&rt->timing, c1 - c0);
+        fw_timing_cpu(&rt->window, c1 - c0);
+        csv_line(rt, prev ? t0 - prev : 0, c1 - c0);
+        prev = t0;
+        if (r != FW_STOP_NONE)
+            break;
+        t1 = now_ns(rt);
+        if (rt->clock_mode == FW_CLOCK_REAL && t1 > deadline + period) {
+            /* The work ran past the next deadline.  Skip the missed ones
+             * (no burst of catch-up ticks). */
+            rt->timing.overruns++;
+            rt->window.overruns++;
+            rt->overrun_run++;
+            deadline = t1 - (t1 - deadline) % period;
+            if (rt->overrun_run >= rt->cfg.overrun_limit &&
+                rt->phase == FW_PHASE_RUN) {
+                char d[96];
+                snprintf(d, sizeof d, "%u consecutive ticks overran the "
+                         "%.1f ms period", rt->overrun_run, period / 1e6);
+                safe_stop(rt, FW_STOP_OVERRUN, d);
+            }
+        } else {
+            rt->overrun_run = 0;
+        }
+        deadline += period;
+        if (t1 - rt->last_log_ns >= log_ns) {
+            fw_timing_log(&rt->window, "timing");
+            fw_timing_reset(&rt->window, period);
+            rt->last_log_ns = t1;
+        }
+    }
+    fw_timing_log(&rt->timing, "timing (whole run)");
+    fw_log(FW_LOG_NOTE, "stop: %s after %llu ticks, %llu decisions, %u "
+           "episodes, %llu limit clamps, RSS %ld KiB", fw_stop_name(r),
+           (unsigned long long)rt->tick, (unsigned long long)rt->decisions,
+           rt->episodes, (unsigned long long)rt->clamps, fw_rss_kib());
+    if (rt->csv)
+        fflush(rt->csv);
+    if (i2c_is_pipe(&rt->bus))
+        i2c_pipe_bye(&rt->bus, fw_stop_name(r));
+    return r;
+}

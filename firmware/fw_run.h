@@ -1,0 +1,158 @@
+/*
+ * fw_run.h - the needsbot runtime: devices, policy, the 50 Hz control loop,
+ * safety, checkpoints.
+ *
+ * One tick (phase RUN), in this order, the same as one simulator step:
+ *   read IMU (one 14-byte burst) -> attitude filter -> range/progress ->
+ *   nl_quad_sense (x[], state key; the C the trainer uses) -> safety ->
+ *   every prims.ticks ticks: nl_act -> nl_quad_primset_apply -> joint
+ *   limits and pulse limits -> PCA9685 (one auto-increment write).
+ *
+ * Phases: BIAS (rest pose, settle, measure the gyro bias while still) ->
+ * RUN -> on a stop: HOLD (rest pose for rest_hold_s) -> PWM off -> exit,
+ * or with [safety] after_stop = wait_level and a tilt or overrun stop:
+ * WAIT (PWM off until level and still for still_s) -> BIAS -> RUN.
+ * A signal, an IMU failure or a PWM failure always exits.
+ *
+ * Clocks: REAL sleeps to absolute deadlines (clock_nanosleep TIMER_ABSTIME
+ * on CLOCK_MONOTONIC); VIRTUAL advances a counter by one period per tick
+ * (tests, bench); SITL asks the bridge to advance the simulation one period
+ * per tick (lockstep; the bus must be a pipe bus).
+ */
+#ifndef FW_RUN_H
+#define FW_RUN_H
+
+#include <signal.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "fw_config.h"
+#include "fw_robot.h"
+#include "fw_timing.h"
+#include "i2c.h"
+#include "i2c_emu.h"
+#include "mpu.h"
+#include "nl.h"
+#include "nl_quad.h"
+#include "pca9685.h"
+#include "vl53l0x.h"
+
+enum fw_clock_mode { FW_CLOCK_REAL = 0, FW_CLOCK_VIRTUAL, FW_CLOCK_SITL };
+
+enum fw_phase { FW_PHASE_BIAS = 0, FW_PHASE_RUN, FW_PHASE_HOLD,
+                FW_PHASE_WAIT, FW_PHASE_DONE };
+
+/* Why the loop stopped (also the process exit status, see fw_exit_code). */
+enum fw_stop {
+    FW_STOP_NONE = 0,
+    FW_STOP_MAX_TICKS,   /* --max-ticks / replay reached its end */
+    FW_STOP_SIGNAL,      /* SIGINT / SIGTERM */
+    FW_STOP_TILT,        /* |tilt| beyond [safety] tilt_limit_deg */
+    FW_STOP_IMU,         /* IMU read failed after [loop] i2c_retries */
+    FW_STOP_PWM,         /* PCA9685 write failed after the retries */
+    FW_STOP_OVERRUN,     /* [loop] overrun_limit consecutive overruns */
+    FW_STOP_BRIDGE       /* SITL bridge closed or broke the protocol */
+};
+
+const char *fw_stop_name(int stop);
+/* Process exit status for a stop reason: 0 max ticks / signal, 3 tilt,
+ * 4 IMU, 5 PWM, 6 overruns, 7 bridge (1 = start-up error, 2 = usage,
+ * 78 = configuration error, EX_CONFIG). */
+int fw_exit_code(int stop);
+
+typedef struct fw_runtime {
+    fw_config cfg;
+    nl_quad_robot robot;
+    fw_calibration cal;
+    mpu_config imu_cfg;
+    nl_quad_sense_cfg sense;
+    nl_quad_primset prims;
+
+    i2c_bus bus;
+    i2c_emu *emu;             /* emulated bus (built in or the caller's) */
+    int emu_owned;
+    pca9685 pwm;
+    mpu imu;
+    vl53l0x range;
+    int have_range;
+    fw_attitude att;
+    mpu_bias_acc bias;
+
+    void *agent_mem;          /* malloc'd once at start-up */
+    nl_agent *agent;
+    char loaded_from[FW_PATH_MAX];
+
+    int clock_mode;
+    uint64_t period_ns;
+    uint64_t virt_ns;         /* VIRTUAL / SITL clock */
+    volatile sig_atomic_t *stop_request;  /* set by the signal handler */
+
+    /* loop state */
+    int phase;
+    uint64_t tick;            /* ticks run */
+    uint64_t phase_ticks;     /* ticks in the current phase */
+    uint64_t episode_ticks;
+    unsigned actions;         /* primitives started this episode */
+    uint32_t hold_left;       /* ticks the current primitive still holds */
+    int in_episode;
+    uint32_t episodes;        /* episodes finished on this run */
+    double targets[NL_QUAD_JOINTS];
+    double pulse_us[PCA9685_CHANNELS];
+    uint16_t pwm_mask;
+    uint64_t clamps;          /* joint or pulse limit acted */
+    unsigned range_start_mm, range_mm;
+    int range_valid;
+    double progress_m;
+    nl_quad_obs obs;
+    mpu_sample sample;
+    double x[2];
+    uint64_t key;
+    int32_t prim;
+    int decided;
+    uint64_t decisions;
+    unsigned overrun_run;     /* consecutive overruns */
+    uint64_t still_ticks;     /* WAIT: ticks level and still */
+    uint64_t last_checkpoint_ns;
+    int stop;                 /* enum fw_stop of the pending/last stop */
+    char stop_text[256];
+    int resumes;              /* WAIT -> BIAS transitions */
+
+    fw_timing timing;         /* whole run */
+    fw_timing window;         /* since the last timing log line */
+    uint64_t last_log_ns;
+    FILE *csv;
+    FILE *replay;             /* observations from a CSV instead of the IMU */
+
+    /* Test seam: called at the start of every tick. */
+    void (*tick_hook)(struct fw_runtime *rt, void *user);
+    void *hook_user;
+} fw_runtime;
+
+/* Load every file named by cfg (robot, calibration, IMU settings, task,
+ * policy or checkpoint), open the bus (cfg->i2c; or `emu` when not NULL,
+ * owned by the caller), bring up the PCA9685 (PWM off), the IMU and the
+ * optional range sensor.  0, or a negative errno with the reason in err
+ * (-EINVAL for configuration problems: exit 78). */
+int fw_open(fw_runtime *rt, const fw_config *cfg, int clock_mode,
+            i2c_emu *emu, char *err, size_t errlen);
+
+/* Run the loop until a stop that exits; returns the enum fw_stop. */
+int fw_run(fw_runtime *rt);
+
+/* One tick of work for the current phase (no waiting; fw_run calls it
+ * between deadlines).  Returns FW_STOP_NONE while the loop goes on, else
+ * the reason it exits. */
+int fw_tick(fw_runtime *rt);
+
+/* Save the agent to cfg.checkpoint atomically (nl_policy_save: .tmp,
+ * fsync, old file to .bak, rename).  0 or negative. */
+int fw_checkpoint(fw_runtime *rt);
+
+/* Free the agent, close the CSV, the bus and a built-in emulator. */
+void fw_close(fw_runtime *rt);
+
+/* Resident set size of this process in KiB (/proc/self/statm), 0 if
+ * unknown. */
+long fw_rss_kib(void);
+
+#endif /* FW_RUN_H */

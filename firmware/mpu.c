@@ -1,0 +1,292 @@
+/*
+ * mpu.c - MPU-6050 family driver and Mahony attitude filter.
+ */
+#include "mpu.h"
+
+#include <errno.h>
+#include <math.h>
+#include <string.h>
+
+#define DEG2RAD (3.14159265358979323846 / 180.0)
+
+void mpu_config_default(mpu_config *c)
+{
+    memset(c, 0, sizeof *c);
+    c->type = MPU_AUTO;
+    c->address = 0;
+    c->sample_rate_hz = 100;
+    c->gyro_range_dps = 500;
+    c->accel_range_g = 4;
+    c->dlpf_hz = 44;
+    c->accel_scale[0] = c->accel_scale[1] = c->accel_scale[2] = 1.0;
+}
+
+int mpu_type_for_who(uint8_t who)
+{
+    switch (who) {
+    case MPU_WHO_MPU6050: return MPU_6050;
+    case MPU_WHO_MPU6500: return MPU_6500;
+    case MPU_WHO_MPU9250:
+    case MPU_WHO_MPU9255: return MPU_9250;
+    default: return MPU_AUTO;
+    }
+}
+
+const char *mpu_type_name(int type)
+{
+    switch (type) {
+    case MPU_6050: return "mpu6050";
+    case MPU_6500: return "mpu6500";
+    case MPU_9250: return "mpu9250";
+    default: return "auto";
+    }
+}
+
+int mpu_dlpf_cfg_for_hz(unsigned hz)
+{
+    /* MPU-6050 DLPF_CFG 0..6 by accelerometer bandwidth (register map
+     * 4.3); the 6500/9250 use the same index for nearly the same bands. */
+    static const unsigned table[7] = {260, 184, 94, 44, 21, 10, 5};
+    int i;
+    for (i = 0; i < 7; i++)
+        if (table[i] == hz)
+            return i;
+    return -1;
+}
+
+static int range_index(unsigned v, unsigned base)
+{
+    int i;
+    for (i = 0; i < 4; i++)
+        if (v == base << i)
+            return i;
+    return -1;
+}
+
+/* Sensitivity as the datasheets print them (LSB per g, LSB per deg/s). */
+static const double accel_sens[4] = {16384.0, 8192.0, 4096.0, 2048.0};
+static const double gyro_sens[4] = {131.0, 65.5, 32.8, 16.4};
+
+static int16_t be16(const uint8_t *p)
+{
+    return (int16_t)(uint16_t)((unsigned)p[0] << 8 | p[1]);
+}
+
+void mpu_decode(const uint8_t raw[MPU_BURST_LEN], unsigned accel_range_g,
+                unsigned gyro_range_dps, int type, mpu_sample *out)
+{
+    int ai = range_index(accel_range_g, 2), gi = range_index(gyro_range_dps, 250);
+    double a = accel_sens[ai < 0 ? 0 : ai], g = gyro_sens[gi < 0 ? 0 : gi];
+    int16_t t = be16(raw + 6);
+    int i;
+    for (i = 0; i < 3; i++) {
+        out->accel[i] = be16(raw + 2 * i) / a * MPU_G;
+        out->gyro[i] = be16(raw + 8 + 2 * i) / g * DEG2RAD;
+    }
+    /* MPU-6050: raw/340 + 36.53 (register map 4.18); MPU-6500/9250:
+     * raw/333.87 + 21 (register map 4.23, RoomTemp_Offset 0 assumed). */
+    if (type == MPU_6500 || type == MPU_9250)
+        out->temp_c = t / 333.87 + 21.0;
+    else
+        out->temp_c = t / 340.0 + 36.53;
+}
+
+int mpu_init(mpu *m, i2c_bus *bus, const mpu_config *cfg)
+{
+    static const uint16_t probe[2] = {MPU_ADDR_LOW, MPU_ADDR_HIGH};
+    uint8_t who = 0;
+    int rc = -ENXIO, i, ai, gi, dlpf;
+    unsigned out_hz, div;
+    if (!m || !bus || !cfg)
+        return -EINVAL;
+    ai = range_index(cfg->accel_range_g, 2);
+    gi = range_index(cfg->gyro_range_dps, 250);
+    dlpf = mpu_dlpf_cfg_for_hz(cfg->dlpf_hz);
+    if (ai < 0 || gi < 0 || dlpf < 0 || cfg->sample_rate_hz < 4 ||
+        cfg->sample_rate_hz > 1000)
+        return -EINVAL;
+    memset(m, 0, sizeof *m);
+    m->bus = bus;
+    m->cfg = *cfg;
+    for (i = 0; i < 2; i++) {
+        uint16_t a = cfg->address ? cfg->address : probe[i];
+        rc = i2c_read_u8(bus, a, MPU_REG_WHO_AM_I, &who);
+        if (rc == 0) {
+            m->addr = a;
+            break;
+        }
+        if (cfg->address)
+            break;
+    }
+    if (rc < 0)
+        return rc;
+    m->who_am_i = who;
+    m->type = mpu_type_for_who(who);
+    if (m->type == MPU_AUTO || (cfg->type != MPU_AUTO && cfg->type != m->type))
+        return -ENODEV;
+    if ((rc = i2c_write_u8(bus, m->addr, MPU_REG_PWR_MGMT_1,
+                           MPU_PWR1_BIT_DEVICE_RESET)) < 0)
+        return rc;
+    /* The reset takes up to 100 ms on a real chip; the next write retries
+     * until the chip answers again, bounded. */
+    for (i = 0; i < 100; i++) {
+        rc = i2c_write_u8(bus, m->addr, MPU_REG_PWR_MGMT_1,
+                          MPU_PWR1_CLKSEL_PLL_XGYRO);
+        if (rc == 0)
+            break;
+    }
+    if (rc < 0)
+        return rc;
+    /* Gyro output rate: 8 kHz with DLPF_CFG 0, else 1 kHz; sample rate =
+     * output / (1 + SMPLRT_DIV). */
+    out_hz = dlpf == 0 ? 8000 : 1000;
+    div = out_hz / cfg->sample_rate_hz;
+    div = div == 0 ? 0 : div - 1;
+    if (div > 255)
+        div = 255;
+    if ((rc = i2c_write_u8(bus, m->addr, MPU_REG_CONFIG, (uint8_t)dlpf)) < 0 ||
+        (rc = i2c_write_u8(bus, m->addr, MPU_REG_SMPLRT_DIV, (uint8_t)div)) < 0 ||
+        (rc = i2c_write_u8(bus, m->addr, MPU_REG_GYRO_CONFIG,
+                           (uint8_t)(gi << MPU_FS_SHIFT))) < 0 ||
+        (rc = i2c_write_u8(bus, m->addr, MPU_REG_ACCEL_CONFIG,
+                           (uint8_t)(ai << MPU_FS_SHIFT))) < 0)
+        return rc;
+    if (m->type != MPU_6050 &&
+        (rc = i2c_write_u8(bus, m->addr, MPU_REG_ACCEL_CONFIG2,
+                           (uint8_t)dlpf)) < 0)
+        return rc;
+    m->accel_lsb_per_g = accel_sens[ai];
+    m->gyro_lsb_per_dps = gyro_sens[gi];
+    return 0;
+}
+
+int mpu_read(mpu *m, mpu_sample *out)
+{
+    uint8_t raw[MPU_BURST_LEN];
+    int rc, i;
+    if (!m || !out)
+        return -EINVAL;
+    rc = i2c_read_reg(m->bus, m->addr, MPU_REG_ACCEL_XOUT_H, raw, sizeof raw);
+    if (rc < 0)
+        return rc;
+    mpu_decode(raw, m->cfg.accel_range_g, m->cfg.gyro_range_dps, m->type, out);
+    for (i = 0; i < 3; i++) {
+        out->accel[i] = (out->accel[i] - m->cfg.accel_offset[i]) *
+                        m->cfg.accel_scale[i];
+        out->gyro[i] -= m->cfg.gyro_bias[i] + m->startup_bias[i];
+    }
+    return 0;
+}
+
+void mpu_bias_reset(mpu_bias_acc *b)
+{
+    memset(b, 0, sizeof *b);
+}
+
+void mpu_bias_add(mpu_bias_acc *b, const mpu_sample *s)
+{
+    int i;
+    b->n++;
+    for (i = 0; i < 3; i++) {
+        b->sum[i] += s->gyro[i];
+        b->sumsq[i] += s->gyro[i] * s->gyro[i];
+        b->acc_sum[i] += s->accel[i];
+        b->acc_sumsq[i] += s->accel[i] * s->accel[i];
+    }
+}
+
+static double stddev(double sum, double sumsq, unsigned n)
+{
+    double mean = sum / n, var = sumsq / n - mean * mean;
+    return var > 0.0 ? sqrt(var) : 0.0;
+}
+
+int mpu_bias_finish(mpu *m, const mpu_bias_acc *b, double gyro_std_max,
+                    double accel_std_max)
+{
+    int i;
+    if (b->n < 10)
+        return -EAGAIN;
+    for (i = 0; i < 3; i++)
+        if (stddev(b->sum[i], b->sumsq[i], b->n) > gyro_std_max ||
+            stddev(b->acc_sum[i], b->acc_sumsq[i], b->n) > accel_std_max)
+            return -EAGAIN;
+    /* The samples already had the current startup bias removed. */
+    for (i = 0; i < 3; i++)
+        m->startup_bias[i] += b->sum[i] / b->n;
+    return 0;
+}
+
+/* ---- Mahony ------------------------------------------------------------ */
+
+void fw_attitude_init(fw_attitude *a, double kp, double ki)
+{
+    memset(a, 0, sizeof *a);
+    a->q[0] = 1.0;
+    a->kp = kp;
+    a->ki = ki;
+}
+
+static void euler(fw_attitude *a)
+{
+    const double *q = a->q;
+    double sp = 2.0 * (q[0] * q[2] - q[3] * q[1]);
+    a->roll = atan2(2.0 * (q[0] * q[1] + q[2] * q[3]),
+                    1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
+    a->pitch = sp >= 1.0 ? 1.5707963267948966 :
+               sp <= -1.0 ? -1.5707963267948966 : asin(sp);
+    a->yaw = atan2(2.0 * (q[0] * q[3] + q[1] * q[2]),
+                   1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]));
+}
+
+void fw_attitude_update(fw_attitude *a, const mpu_sample *s, double dt)
+{
+    double ax = s->accel[0], ay = s->accel[1], az = s->accel[2];
+    double gx = s->gyro[0], gy = s->gyro[1], gz = s->gyro[2];
+    double n = sqrt(ax * ax + ay * ay + az * az);
+    double *q = a->q, qw, qx, qy, qz, vx, vy, vz, ex, ey, ez;
+    memcpy(a->rate, s->gyro, sizeof a->rate);
+    if (!a->started) {
+        /* Start from the accelerometer: roll = atan2(ay, az), pitch =
+         * atan2(-ax, sqrt(ay^2 + az^2)), yaw 0. */
+        double r = n > 0.0 ? atan2(ay, az) : 0.0;
+        double p = n > 0.0 ? atan2(-ax, sqrt(ay * ay + az * az)) : 0.0;
+        double cr = cos(r / 2), sr = sin(r / 2), cp = cos(p / 2), sp = sin(p / 2);
+        q[0] = cr * cp;
+        q[1] = sr * cp;
+        q[2] = cr * sp;
+        q[3] = -sr * sp;
+        a->started = 1;
+        euler(a);
+        return;
+    }
+    if (n > 0.0) {
+        ax /= n; ay /= n; az /= n;
+        /* Gravity direction the quaternion predicts, in the body frame. */
+        vx = 2.0 * (q[1] * q[3] - q[0] * q[2]);
+        vy = 2.0 * (q[0] * q[1] + q[2] * q[3]);
+        vz = q[0] * q[0] - q[1] * q[1] - q[2] * q[2] + q[3] * q[3];
+        /* Error = measured x predicted. */
+        ex = ay * vz - az * vy;
+        ey = az * vx - ax * vz;
+        ez = ax * vy - ay * vx;
+        if (a->ki > 0.0) {
+            a->integral[0] += a->ki * ex * dt;
+            a->integral[1] += a->ki * ey * dt;
+            a->integral[2] += a->ki * ez * dt;
+        }
+        gx += a->kp * ex + a->integral[0];
+        gy += a->kp * ey + a->integral[1];
+        gz += a->kp * ez + a->integral[2];
+    }
+    /* q += 0.5 q (x) (0, g) dt */
+    gx *= 0.5 * dt; gy *= 0.5 * dt; gz *= 0.5 * dt;
+    qw = q[0]; qx = q[1]; qy = q[2]; qz = q[3];
+    q[0] += -qx * gx - qy * gy - qz * gz;
+    q[1] += qw * gx + qy * gz - qz * gy;
+    q[2] += qw * gy - qx * gz + qz * gx;
+    q[3] += qw * gz + qx * gy - qy * gx;
+    n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    q[0] /= n; q[1] /= n; q[2] /= n; q[3] /= n;
+    euler(a);
+}

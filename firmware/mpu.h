@@ -1,0 +1,129 @@
+/*
+ * mpu.h - InvenSense MPU-6050 / MPU-6500 / MPU-9250 accelerometer + gyro
+ * driver (the 9250's magnetometer is not used), and the attitude filter.
+ * Register map: MPU-6000/6050 Register Map rev 4.2 (the 6500/9250 keep the
+ * same addresses for everything used here).
+ */
+#ifndef FW_MPU_H
+#define FW_MPU_H
+
+#include "i2c.h"
+
+#define MPU_ADDR_LOW 0x68    /* AD0 low */
+#define MPU_ADDR_HIGH 0x69   /* AD0 high */
+
+#define MPU_REG_SMPLRT_DIV 0x19
+#define MPU_REG_CONFIG 0x1A        /* bits 2:0 DLPF_CFG */
+#define MPU_REG_GYRO_CONFIG 0x1B   /* bits 4:3 FS_SEL */
+#define MPU_REG_ACCEL_CONFIG 0x1C  /* bits 4:3 AFS_SEL */
+#define MPU_REG_ACCEL_CONFIG2 0x1D /* MPU-6500/9250: bits 2:0 A_DLPF_CFG */
+#define MPU_REG_ACCEL_XOUT_H 0x3B  /* 14-byte burst: accel xyz, temp, gyro xyz */
+#define MPU_REG_PWR_MGMT_1 0x6B
+#define MPU_REG_WHO_AM_I 0x75
+
+#define MPU_PWR1_BIT_DEVICE_RESET 0x80
+#define MPU_PWR1_BIT_SLEEP 0x40
+#define MPU_PWR1_CLKSEL_PLL_XGYRO 0x01  /* more stable than the 8 MHz RC */
+#define MPU_FS_SHIFT 3
+
+#define MPU_WHO_MPU6050 0x68
+#define MPU_WHO_MPU6500 0x70
+#define MPU_WHO_MPU9250 0x71
+#define MPU_WHO_MPU9255 0x73
+
+#define MPU_BURST_LEN 14
+#define MPU_G 9.80665                 /* m/s^2 per g */
+
+enum mpu_type { MPU_AUTO = 0, MPU_6050, MPU_6500, MPU_9250 };
+
+/* Settings (the [imu] and [calibration] sections of the IMU settings INI). */
+typedef struct mpu_config {
+    int type;                 /* enum mpu_type; MPU_AUTO = by WHO_AM_I */
+    uint16_t address;         /* 0 = probe 0x68 then 0x69 */
+    unsigned sample_rate_hz;  /* 4..1000 */
+    unsigned gyro_range_dps;  /* 250 500 1000 2000 */
+    unsigned accel_range_g;   /* 2 4 8 16 */
+    unsigned dlpf_hz;         /* 260 184 94 44 21 10 5 */
+    double gyro_bias[3];      /* rad/s, subtracted */
+    double accel_offset[3];   /* m/s^2, subtracted */
+    double accel_scale[3];    /* multiplied after the offset */
+    int calibrated;
+} mpu_config;
+
+/* Defaults: auto, probe, 100 Hz, 500 dps, 4 g, 44 Hz, zero bias, unit scale. */
+void mpu_config_default(mpu_config *c);
+
+typedef struct mpu_sample {
+    double accel[3];          /* m/s^2, body frame, calibrated */
+    double gyro[3];           /* rad/s, calibrated (config bias and the
+                                 start-up bias removed) */
+    double temp_c;
+} mpu_sample;
+
+typedef struct mpu {
+    i2c_bus *bus;             /* not owned */
+    uint16_t addr;
+    int type;                 /* found type */
+    uint8_t who_am_i;
+    double accel_lsb_per_g;
+    double gyro_lsb_per_dps;
+    mpu_config cfg;
+    double startup_bias[3];   /* rad/s, measured while still */
+} mpu;
+
+/* Type for a WHO_AM_I value, MPU_AUTO if none of the family. */
+int mpu_type_for_who(uint8_t who);
+const char *mpu_type_name(int type);
+/* DLPF_CFG (0..6) for a bandwidth in Hz, -1 if not one of the table. */
+int mpu_dlpf_cfg_for_hz(unsigned hz);
+
+/* Find the chip (cfg->address, or 0x68 then 0x69), check WHO_AM_I against
+ * cfg->type, reset, wake on the gyro PLL, set ranges, DLPF, sample rate.
+ * 0 or negative errno: -ENXIO nothing answers, -ENODEV WHO_AM_I is not the
+ * family or not the configured type, -EINVAL bad config values. */
+int mpu_init(mpu *m, i2c_bus *bus, const mpu_config *cfg);
+
+/* Decode a 14-byte burst (from ACCEL_XOUT_H) to SI with the given ranges
+ * and type (temperature formula differs), no calibration applied. */
+void mpu_decode(const uint8_t raw[MPU_BURST_LEN], unsigned accel_range_g,
+                unsigned gyro_range_dps, int type, mpu_sample *out);
+
+/* One burst read and decode, calibrated.  0 or negative errno. */
+int mpu_read(mpu *m, mpu_sample *out);
+
+/* ---- start-up gyro bias ---------------------------------------------- */
+
+typedef struct mpu_bias_acc {
+    unsigned n;
+    double sum[3], sumsq[3];
+    double acc_sum[3], acc_sumsq[3];
+} mpu_bias_acc;
+
+void mpu_bias_reset(mpu_bias_acc *b);
+void mpu_bias_add(mpu_bias_acc *b, const mpu_sample *s);
+/* If the robot was still (gyro std <= gyro_std_max rad/s and accel std <=
+ * accel_std_max m/s^2 on every axis over >= 10 samples), store the mean
+ * gyro as m->startup_bias (on top of the config bias) and return 0; else
+ * -EAGAIN and keep the config bias only. */
+int mpu_bias_finish(mpu *m, const mpu_bias_acc *b, double gyro_std_max,
+                    double accel_std_max);
+
+/* ---- attitude: Mahony filter (accelerometer + gyro, no magnetometer) -- */
+
+typedef struct fw_attitude {
+    double q[4];              /* body-to-world quaternion w, x, y, z */
+    double kp;                /* proportional gain on the gravity error (1/s) */
+    double ki;                /* integral gain (1/s^2); 0 = off */
+    double integral[3];
+    int started;
+    double roll, pitch, yaw;  /* rad, ZYX Euler angles */
+    double rate[3];           /* rad/s, body rates (calibrated gyro) */
+} fw_attitude;
+
+/* kp 2.0, ki 0.0 (the start-up bias already removes the gyro offset). */
+void fw_attitude_init(fw_attitude *a, double kp, double ki);
+/* One update with sample s over dt seconds; the first call starts from the
+ * accelerometer's roll and pitch. */
+void fw_attitude_update(fw_attitude *a, const mpu_sample *s, double dt);
+
+#endif /* FW_MPU_H */

@@ -1,0 +1,362 @@
+"""``needsbot/Quadruped-v0``: the Pi quadruped of shared/robot.ini in PyBullet.
+
+The environment is the robot as its firmware sees it, at the firmware's
+50 Hz control rate:
+
+* **action**: the 12 joint targets (rad, project joint order), what the
+  firmware would send to the PCA9685; clamped to robot.ini's limits.  One
+  ``step`` holds them for ``action_ticks`` control ticks (1 / control_hz
+  each) of ``substeps`` physics steps.
+* **servo model**: a target change smaller than the dead band is ignored;
+  each servo moves toward its target no faster than ``speed_rad_s`` and
+  with no more than ``stall_torque_nm`` (PyBullet position control with a
+  velocity and force limit).
+* **observation** (float64, :data:`OBS_FIELDS`): IMU attitude (roll,
+  pitch), body rates and accelerations (specific force, as an
+  accelerometer measures it), forward progress, the 12 commanded targets,
+  and the forward range reading.  The first 21 values are laid out exactly
+  as the C struct ``nl_quad_obs`` (shared/nl_quad.h), so sensing copies
+  them in one move.  Optional Gaussian noise and constant bias on the IMU
+  and the range sensor.
+* **progress**: ``progress_source="range"`` (default) measures it as the
+  real robot can: the start range to a wall minus the range now (a wall
+  stands goal_m + 0.5 m ahead of the start); ``"truth"`` uses the
+  simulator's body x (an ideal odometry estimate).
+* **task** (paper 4.1, our robot's scale): success when the body has moved
+  ``goal_m`` (1.0 m) forward from the start (ground truth); a **fall** when
+  the torso's centre of mass (the torso carries the battery, the Pi and
+  the abduction servos) drops below ``fall_ratio`` (0.5) times its
+  standing height, 0.5 * 0.119 m = 0.059 m: the torso is then sagging onto
+  folded legs or lying on its side (half its width is 0.05 m).  The
+  paper's z < 0.1 belonged to a bigger robot.
+* **reward**: the paper's Q-learning reward (-0.1 per action, +100 per m of
+  progress, -200 for a fall); needs learning ignores it.
+* **reset** restores a saved PyBullet state (no reloading): the robot
+  standing settled in its rest pose at the origin.
+
+DIRECT (no window) by default; ``render_mode="human"`` opens the GUI,
+``"rgb_array"`` renders offscreen with the tiny software renderer.
+"""
+from __future__ import annotations
+
+import functools
+import math
+import tempfile
+from typing import Optional
+
+import gymnasium as gym
+import numpy as np
+import pybullet
+from gymnasium import spaces
+from pybullet_utils import bullet_client
+
+from sim.quadruped.robot import Robot, load_robot, write_urdf
+
+OBS_FIELDS = ("roll", "pitch", "rate_x", "rate_y", "rate_z", "acc_x", "acc_y", "acc_z",
+              "progress") + tuple(f"target_{j}" for j in range(12)) + ("range",)
+OBS_ROLL, OBS_PITCH = 0, 1
+OBS_RATE = slice(2, 5)
+OBS_ACC = slice(5, 8)
+OBS_PROGRESS = 8
+OBS_TARGETS = slice(9, 21)
+OBS_RANGE = 21
+#: values of the observation that form the C struct nl_quad_obs
+N_SENSE = 21
+GRAVITY = 9.81
+
+
+class QuadrupedEnv(gym.Env):
+    """The needsbot quadruped; see the module docstring."""
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
+
+    def __init__(self, robot_ini: Optional[str] = None, render_mode: Optional[str] = None,
+                 substeps: int = 5, action_ticks: int = 1, max_actions: int = 1000,
+                 goal_m: float = 1.0, fall_ratio: float = 0.5,
+                 progress_source: str = "range",
+                 imu_noise: float = 0.0, imu_bias: float = 0.0,
+                 range_noise_m: float = 0.0, position_gain: float = 0.2,
+                 render_size=(160, 120)):
+        """
+        robot_ini: path of the robot description (default shared/robot.ini).
+        render_mode: None (DIRECT), "human" (GUI) or "rgb_array".
+        substeps: physics steps per control tick (5 at 50 Hz: dt = 4 ms).
+        action_ticks: control ticks one step() holds its targets for.
+        max_actions: steps after which an episode is truncated (paper: 1000).
+        goal_m: forward distance of success (m).
+        fall_ratio: fall below this fraction of the standing torso height.
+        progress_source: "range" (forward range sensor) or "truth".
+        imu_noise: std of the Gaussian noise on attitude (rad), rates
+            (rad/s) and accelerations (10x, m/s^2).
+        imu_bias: constant bias of the same, drawn once per episode with
+            this std.
+        range_noise_m: std of the range sensor's noise (m).
+        position_gain: PyBullet position-control gain of the servos.
+        render_size: (width, height) of rgb_array frames.
+        """
+        super().__init__()
+        if render_mode not in (None, "human", "rgb_array"):
+            raise ValueError(f"render_mode {render_mode!r}: use None, 'human' or 'rgb_array'")
+        if progress_source not in ("range", "truth"):
+            raise ValueError(f"progress_source {progress_source!r}: use 'range' or 'truth'")
+        if substeps < 1 or action_ticks < 1 or max_actions < 1:
+            raise ValueError("substeps, action_ticks and max_actions must be >= 1")
+        self.robot: Robot = load_robot(robot_ini)
+        self.render_mode = render_mode
+        self.substeps = int(substeps)
+        self.action_ticks = int(action_ticks)
+        self.max_actions = int(max_actions)
+        self.goal_m = float(goal_m)
+        self.fall_ratio = float(fall_ratio)
+        self.progress_source = progress_source
+        self.imu_noise = float(imu_noise)
+        self.imu_bias = float(imu_bias)
+        self.range_noise_m = float(range_noise_m)
+        self.position_gain = float(position_gain)
+        self.render_size = tuple(render_size)
+        r = self.robot
+        self.control_dt = 1.0 / r.control_hz
+        self.dt = self.control_dt / self.substeps
+        self.stand_height = r.stand_height
+        self.fall_height = self.fall_ratio * self.stand_height
+        self._lower = np.array(r.lower)
+        self._upper = np.array(r.upper)
+        self._rest = np.array(r.rest)
+        self._torque = [float(v) for v in r.c.stall_torque_nm]
+        self._speed = [float(v) for v in r.c.speed_rad_s]
+        self._deadband = float(r.deadband_rad)
+
+        self.action_space = spaces.Box(self._lower.astype(np.float32),
+                                       self._upper.astype(np.float32), dtype=np.float32)
+        big = np.full(len(OBS_FIELDS), np.inf)
+        lo = -big
+        hi = big.copy()
+        lo[OBS_ROLL] = lo[OBS_PITCH] = -math.pi
+        hi[OBS_ROLL] = hi[OBS_PITCH] = math.pi
+        lo[OBS_TARGETS] = self._lower
+        hi[OBS_TARGETS] = self._upper
+        lo[OBS_RANGE], hi[OBS_RANGE] = 0.0, r.range_max_m
+        self.observation_space = spaces.Box(lo, hi, dtype=np.float64)
+
+        self._p = bullet_client.BulletClient(
+            connection_mode=pybullet.GUI if render_mode == "human" else pybullet.DIRECT)
+        self._build_world()
+        self._bind_fast_calls()
+        self._rng = np.random.default_rng()
+        self._bias = np.zeros(8)
+        self._actions = 0
+
+    # ---- world -----------------------------------------------------------
+    def _build_world(self):
+        p = self._p
+        r = self.robot
+        p.resetSimulation()
+        p.setGravity(0, 0, -GRAVITY)
+        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0)
+        plane = p.createCollisionShape(p.GEOM_PLANE)
+        self._plane = p.createMultiBody(0, plane)
+        p.changeDynamics(self._plane, -1, lateralFriction=1.0)
+        with tempfile.TemporaryDirectory(prefix="needsbot-urdf-") as d:
+            self._body = p.loadURDF(write_urdf(r, d), [0, 0, self.stand_height + 0.003],
+                                    flags=p.URDF_USE_INERTIA_FROM_FILE)
+        self._joints = list(range(12))
+        for j in self._joints:
+            p.resetJointState(self._body, j, self._rest[j])
+        # The wall the range sensor sees: goal + 0.5 m ahead of the start.
+        self._wall_x = self.goal_m + 0.5 + r.body_length_m / 2
+        wall = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.01, 1.5, 0.5])
+        wall_vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[0.01, 1.5, 0.5],
+                                       rgbaColor=[0.8, 0.8, 0.7, 1])
+        self._wall = p.createMultiBody(0, wall, wall_vis, [self._wall_x, 0, 0.5])
+        self._servo_cmd = self._rest.copy()
+        for j in self._joints:
+            p.setJointMotorControl2(self._body, j, p.POSITION_CONTROL,
+                                    targetPosition=self._rest[j], force=self._torque[j],
+                                    maxVelocity=self._speed[j], positionGain=self.position_gain)
+        # Settle 0.5 s on the ground, then keep that as the start state.
+        for _ in range(int(0.5 / self.dt)):
+            p.stepSimulation()
+        self._start_pos, _ = p.getBasePositionAndOrientation(self._body)
+        self._state = p.saveState()
+
+    def _bind_fast_calls(self):
+        """Per-step PyBullet calls bound once to this client (BulletClient
+        builds a new partial on every attribute access)."""
+        cid = self._p._client
+        b = self._body
+        self._c_step = functools.partial(pybullet.stepSimulation, physicsClientId=cid)
+        self._c_base = functools.partial(pybullet.getBasePositionAndOrientation, b,
+                                         physicsClientId=cid)
+        self._c_vel = functools.partial(pybullet.getBaseVelocity, b, physicsClientId=cid)
+        self._c_ray = functools.partial(pybullet.rayTest, physicsClientId=cid)
+        self._c_motor = functools.partial(pybullet.setJointMotorControl2, b,
+                                          controlMode=pybullet.POSITION_CONTROL,
+                                          positionGain=self.position_gain, physicsClientId=cid)
+        self._c_matrix = pybullet.getMatrixFromQuaternion
+        r = self.robot
+        el = r.range_elevation_rad
+        self._ray_dir = (math.cos(el), 0.0, math.sin(el))
+        self._ray_start = (r.range_x_m + 0.005, 0.0, r.range_z_m)
+        self._ray_len = r.range_max_m
+        self._range_max = r.range_max_m
+
+    def _command_servos(self, joints=None):
+        motor = self._c_motor
+        cmd = self._servo_cmd
+        for j in (self._joints if joints is None else joints):
+            motor(j, targetPosition=cmd[j], force=self._torque[j], maxVelocity=self._speed[j])
+
+    # ---- sensors --------------------------------------------------------
+    def _read(self):
+        """Ground truth of the torso: position, orientation, velocities."""
+        pos, orn = self._c_base()
+        lin, ang = self._c_vel()
+        return pos, orn, lin, ang
+
+    def _range(self, pos, m):
+        """Forward range sensor reading along its beam (m), range_max if
+        nothing is hit."""
+        d, sb, n = self._ray_dir, self._ray_start, self._ray_len
+        start = [pos[i] + m[3 * i] * sb[0] + m[3 * i + 2] * sb[2] for i in range(3)]
+        end = [start[i] + n * (m[3 * i] * d[0] + m[3 * i + 2] * d[2]) for i in range(3)]
+        hit = self._c_ray(start, end)[0]
+        if hit[0] == self._wall:
+            return hit[2] * n
+        return self._range_max
+
+    def _observe(self, pos, orn, lin, ang, dt):
+        m = self._c_matrix(orn)  # row-major world-from-body
+        obs = self._obs
+        # Attitude from the body z axis in the world (what an attitude
+        # filter of gyro + accelerometer gives): roll about x, pitch about y.
+        roll = math.atan2(m[7], m[8])
+        pitch = -math.asin(max(-1.0, min(1.0, m[6])))
+        obs[OBS_ROLL] = roll
+        obs[OBS_PITCH] = pitch
+        # Body-frame rates: R^T omega.
+        for i in range(3):
+            obs[2 + i] = m[i] * ang[0] + m[3 + i] * ang[1] + m[6 + i] * ang[2]
+        # Specific force in the body frame: R^T (a - g).
+        a = [(lin[i] - self._prev_lin[i]) / dt for i in range(3)]
+        a[2] += GRAVITY
+        for i in range(3):
+            obs[5 + i] = m[i] * a[0] + m[3 + i] * a[1] + m[6 + i] * a[2]
+        self._prev_lin = lin
+        rng_m = self._range(pos, m)
+        if self.range_noise_m > 0:
+            rng_m = min(max(rng_m + self._rng.normal(0, self.range_noise_m), 0.0),
+                        self._range_max)
+        obs[OBS_RANGE] = rng_m
+        if self.imu_noise > 0 or self.imu_bias > 0:
+            noise = self._rng.normal(0, self.imu_noise, 8) if self.imu_noise > 0 else 0.0
+            scale = np.array([1, 1, 1, 1, 1, 10, 10, 10])
+            obs[:8] += (noise + self._bias) * scale
+            obs[OBS_ROLL] = (obs[OBS_ROLL] + math.pi) % (2 * math.pi) - math.pi
+            obs[OBS_PITCH] = (obs[OBS_PITCH] + math.pi) % (2 * math.pi) - math.pi
+        if self.progress_source == "range":
+            obs[OBS_PROGRESS] = self._range0 - rng_m
+        else:
+            obs[OBS_PROGRESS] = pos[0] - self._start_pos[0]
+        return obs
+
+    # ---- gym API --------------------------------------------------------
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        super().reset(seed=seed)
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        p = self._p
+        p.restoreState(self._state)
+        self._servo_cmd = self._rest.copy()
+        self._command_servos()
+        self._targets = self._rest.copy()
+        self._bias = (self._rng.normal(0, self.imu_bias, 8) if self.imu_bias > 0
+                      else np.zeros(8))
+        self._actions = 0
+        pos, orn, lin, ang = self._read()
+        self._prev_lin = lin
+        self._obs = np.zeros(len(OBS_FIELDS))
+        self._range0 = 0.0
+        self._observe(pos, orn, lin, ang, self.control_dt)
+        self._range0 = self._obs[OBS_RANGE]
+        self._obs[OBS_PROGRESS] = 0.0
+        self._obs[OBS_TARGETS] = self._targets
+        self._progress = 0.0
+        self._time = 0.0
+        return self._obs.copy(), self._info(pos, False, False)
+
+    def _info(self, pos, success, fell):
+        return {"x": pos[0] - self._start_pos[0], "y": pos[1] - self._start_pos[1],
+                "z": pos[2], "success": success, "fell": fell,
+                "progress": float(self._obs[OBS_PROGRESS]), "time": self._time,
+                "actions": self._actions}
+
+    def step(self, action):
+        targets = np.clip(np.asarray(action, dtype=np.float64), self._lower, self._upper)
+        self._targets = targets
+        db = self._deadband
+        cmd = self._servo_cmd
+        tl = targets.tolist()
+        moved = [j for j in range(12) if abs(tl[j] - cmd[j]) >= db]
+        if moved:
+            for j in moved:
+                cmd[j] = tl[j]
+            self._command_servos(moved)
+        step = self._c_step
+        for _ in range(self.action_ticks * self.substeps):
+            step()
+        self._actions += 1
+        self._time += self.action_ticks * self.control_dt
+        pos, orn, lin, ang = self._read()
+        obs = self._observe(pos, orn, lin, ang, self.action_ticks * self.control_dt)
+        obs[OBS_TARGETS] = targets
+        x = pos[0] - self._start_pos[0]
+        fell = pos[2] < self.fall_height
+        success = (not fell) and x >= self.goal_m
+        progress = obs[OBS_PROGRESS]
+        reward = -0.1 + 100.0 * (progress - self._progress) - (200.0 if fell else 0.0)
+        self._progress = progress
+        terminated = bool(fell or success)
+        truncated = bool(not terminated and self._actions >= self.max_actions)
+        return obs.copy(), float(reward), terminated, truncated, self._info(pos, success, fell)
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        return self.render_frame()
+
+    def render_frame(self, width: Optional[int] = None, height: Optional[int] = None):
+        """An RGB frame (H, W, 3 uint8) from a camera beside and ahead of
+        the robot, following it (tiny software renderer: no GPU needed)."""
+        p = self._p
+        w, h = width or self.render_size[0], height or self.render_size[1]
+        pos, _ = p.getBasePositionAndOrientation(self._body)
+        view = p.computeViewMatrixFromYawPitchRoll(
+            cameraTargetPosition=[pos[0], pos[1], 0.08], distance=0.55, yaw=50, pitch=-25,
+            roll=0, upAxisIndex=2)
+        proj = p.computeProjectionMatrixFOV(fov=50, aspect=w / h, nearVal=0.02, farVal=5)
+        img = p.getCameraImage(w, h, view, proj, renderer=pybullet.ER_TINY_RENDERER)
+        rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (h, w, 4))
+        return rgba[:, :, :3].copy()
+
+    def close(self):
+        if getattr(self, "_p", None) is not None:
+            try:
+                self._p.disconnect()
+            except pybullet.error:
+                pass
+            self._p = None
+
+    # ---- helpers for tests / benches -------------------------------------
+    @property
+    def bullet(self):
+        """The PyBullet client (tests and benches)."""
+        return self._p
+
+    @property
+    def body_id(self) -> int:
+        return self._body
+
+    @property
+    def targets(self) -> np.ndarray:
+        """The targets last commanded (rad)."""
+        return self._targets.copy()

@@ -1,0 +1,1 @@
+"""SITL: the firmware binary against a simulated body (bridge.py)."""

@@ -1,0 +1,508 @@
+"""SITL bridge: the needsbot firmware binary against a simulated body.
+
+The firmware runs unchanged with ``--bus stdio`` (or ``unix:PATH``): every
+I2C transaction it makes goes to this bridge, which answers from
+register-level models of the robot's chips, filled from a simulated body:
+
+* PCA9685 (0x40): the firmware's servo pulses are decoded back to joint
+  angles with the same servo calibration file the firmware reads;
+* MPU-6050 (0x68): the body's specific force and angular rates, encoded
+  as the chip's 14-byte burst for the ranges the firmware configured;
+* VL53L0X (0x29, optional): the forward range in millimetres.
+
+Time is the bridge's: on each ``TICK`` the body advances exactly one
+control period (lockstep; no wall clock), so SITL runs faster than real
+time and gives the same result every run.
+
+Protocol ``needsbot-sitl 1`` (documented with the firmware side in
+firmware/i2c_pipe.c): ASCII lines, one request, one reply::
+
+    HELLO needsbot-sitl 1   -> OK needsbot-sitl 1
+    XFER n W40:00a1 R68:14  -> OK <hex of each read> | ERR <errno>
+    TICK 20000000           -> OK <sim time ns>
+    BYE reason              -> OK
+
+Bodies: :class:`EnvBody` (the PyBullet robot, sim.quadruped.env, stepped
+one control tick per TICK through its public reset/step API) and
+:class:`StandInBody` (a few lines of kinematics, for protocol tests
+without physics).
+
+    python -m sim.sitl.bridge --firmware build/firmware/host/needsbot \\
+        --config firmware/config/sitl.ini --body env --trace trace.csv
+"""
+from __future__ import annotations
+
+import argparse
+import configparser
+import csv
+import errno
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Callable, Dict, List, Optional, Sequence
+
+PROTOCOL = "needsbot-sitl 1"
+JOINTS = ("fl_abd", "fl_hip", "fl_knee", "fr_abd", "fr_hip", "fr_knee",
+          "rl_abd", "rl_hip", "rl_knee", "rr_abd", "rr_hip", "rr_knee")
+G = 9.80665  # m/s^2 per g, as the firmware's driver scales
+
+
+class BusError(Exception):
+    """A transaction the device would not acknowledge (errno)."""
+
+    def __init__(self, code: int):
+        super().__init__(os.strerror(code))
+        self.code = code
+
+
+# ---- register models ---------------------------------------------------------
+
+class RegisterDevice:
+    """A 256-byte register file with a pointer; reads auto-increment."""
+
+    def __init__(self):
+        self.regs = bytearray(256)
+        self.ptr = 0
+
+    def increments(self) -> bool:
+        return True
+
+    def write_reg(self, reg: int, value: int) -> None:
+        self.regs[reg] = value
+
+    def read_reg(self, reg: int) -> int:
+        return self.regs[reg]
+
+    def write(self, data: bytes) -> None:
+        self.ptr = data[0]
+        for v in data[1:]:
+            self.write_reg(self.ptr, v)
+            if self.increments():
+                self.ptr = (self.ptr + 1) & 0xFF
+
+    def read(self, n: int) -> bytes:
+        out = bytearray()
+        for _ in range(n):
+            out.append(self.read_reg(self.ptr))
+            if self.increments():
+                self.ptr = (self.ptr + 1) & 0xFF
+        return bytes(out)
+
+
+class PCA9685(RegisterDevice):
+    """PCA9685 as the datasheet describes what the firmware uses: MODE1
+    SLEEP/AI/RESTART, PRE_SCALE writable only asleep, LEDn and ALL_LED."""
+
+    MODE1, PRE_SCALE, LED0, ALL_LED = 0x00, 0xFE, 0x06, 0xFA
+    SLEEP, AI, RESTART = 0x10, 0x20, 0x80
+
+    def __init__(self, osc_hz: float = 25e6):
+        super().__init__()
+        self.osc_hz = osc_hz
+        self.regs[self.MODE1] = 0x11
+        self.regs[0x01] = 0x04
+        self.regs[self.PRE_SCALE] = 0x1E
+        for ch in range(16):
+            self.regs[self.LED0 + 4 * ch + 3] = 0x10
+
+    def increments(self) -> bool:
+        return bool(self.regs[self.MODE1] & self.AI)
+
+    def write_reg(self, reg: int, value: int) -> None:
+        if reg == self.PRE_SCALE and not (self.regs[self.MODE1] & self.SLEEP):
+            return
+        if reg == self.MODE1 and value & self.RESTART:
+            value &= ~self.RESTART
+        if self.ALL_LED <= reg < self.ALL_LED + 4:
+            for ch in range(16):
+                self.regs[self.LED0 + 4 * ch + reg - self.ALL_LED] = value
+        self.regs[reg] = value
+
+    def pulse_us(self, ch: int) -> Optional[float]:
+        """Pulse width the channel outputs (us), None when it is off."""
+        r = self.regs[self.LED0 + 4 * ch: self.LED0 + 4 * ch + 4]
+        if self.regs[self.MODE1] & self.SLEEP or r[3] & 0x10:
+            return None
+        on = (r[1] & 0x0F) << 8 | r[0]
+        off = (r[3] & 0x0F) << 8 | r[2]
+        period_us = 1e6 * 4096 * (self.regs[self.PRE_SCALE] + 1) / self.osc_hz
+        return period_us * ((off - on) % 4096) / 4096
+
+
+class MPU6050(RegisterDevice):
+    """MPU-6050 family: WHO_AM_I, reset, ranges; the sample registers hold
+    what set_sample last encoded."""
+
+    WHO, PWR1, GYRO_CONFIG, ACCEL_CONFIG, DATA = 0x75, 0x6B, 0x1B, 0x1C, 0x3B
+    ACCEL_SENS = (16384.0, 8192.0, 4096.0, 2048.0)   # LSB per g
+    GYRO_SENS = (131.0, 65.5, 32.8, 16.4)            # LSB per deg/s
+
+    def __init__(self, who_am_i: int = 0x68):
+        super().__init__()
+        self.who_am_i = who_am_i
+        self._reset()
+
+    def _reset(self):
+        self.regs[:] = bytes(256)
+        self.regs[self.WHO] = self.who_am_i
+        self.regs[self.PWR1] = 0x40
+
+    def write_reg(self, reg: int, value: int) -> None:
+        if reg == self.WHO:
+            return
+        if reg == self.PWR1 and value & 0x80:
+            self._reset()
+            return
+        self.regs[reg] = value
+
+    def set_sample(self, accel: Sequence[float], gyro: Sequence[float], temp_c: float = 25.0):
+        """accel: specific force, m/s^2, body frame; gyro: rad/s."""
+        a = self.ACCEL_SENS[(self.regs[self.ACCEL_CONFIG] >> 3) & 3] / G
+        g = self.GYRO_SENS[(self.regs[self.GYRO_CONFIG] >> 3) & 3] * 180.0 / math.pi
+        vals = [v * a for v in accel] + [(temp_c - 36.53) * 340.0] + [v * g for v in gyro]
+        for i, v in enumerate(vals):
+            c = max(-32768, min(32767, int(math.floor(v + 0.5))))
+            self.regs[self.DATA + 2 * i: self.DATA + 2 * i + 2] = (c & 0xFFFF).to_bytes(2, "big")
+
+
+class VL53L0X(RegisterDevice):
+    """VL53L0X presence and single-shot ranging: the result registers are
+    filled when read, from range_mm() at that moment."""
+
+    def __init__(self, range_mm: Callable[[], int]):
+        super().__init__()
+        self.range_mm = range_mm
+        self.regs[0xC0], self.regs[0xC1], self.regs[0xC2] = 0xEE, 0xAA, 0x10
+        self.pending = False
+
+    def write_reg(self, reg: int, value: int) -> None:
+        if reg == 0x00 and value & 1:
+            self.pending = True
+            self.regs[0x13] = 0x04
+            return
+        if reg == 0x0B:
+            self.regs[0x13] = 0
+            self.pending = False
+            return
+        self.regs[reg] = value
+
+    def read_reg(self, reg: int) -> int:
+        if reg == 0x1E and self.pending:
+            mm = max(0, min(8190, int(self.range_mm())))
+            self.regs[0x1E], self.regs[0x1F] = mm >> 8, mm & 0xFF
+        return self.regs[reg]
+
+
+# ---- calibration: pulses back to joint angles ----------------------------------
+
+class ServoMap:
+    """The servo calibration INI (firmware format): pulse -> joint angle."""
+
+    def __init__(self, path: os.PathLike):
+        cp = configparser.ConfigParser(interpolation=None, inline_comment_prefixes=(";",))
+        if not cp.read(path):
+            raise FileNotFoundError(f"{path}: servo calibration not found")
+        self.channel, self.center, self.direction, self.us_per_rad = [], [], [], []
+        for j in JOINTS:
+            s = cp[f"servo.{j}"]
+            self.channel.append(int(s["channel"]))
+            self.center.append(float(s["center_us"]))
+            self.direction.append(int(s["direction"]))
+            self.us_per_rad.append(float(s["us_per_rad"]))
+
+    def angles(self, pca: PCA9685) -> Optional[List[float]]:
+        """Joint angles the pulses stand for; None if any channel is off."""
+        out = []
+        for j in range(len(JOINTS)):
+            us = pca.pulse_us(self.channel[j])
+            if us is None:
+                return None
+            out.append((us - self.center[j]) / (self.direction[j] * self.us_per_rad[j]))
+        return out
+
+
+# ---- bodies ----------------------------------------------------------------------
+
+class StandInBody:
+    """No physics: the body follows the joint targets with a first-order
+    lag; the pitch is proportional to the front-minus-rear hip difference,
+    the roll to the left-minus-right abduction; the body moves forward at
+    a speed proportional to how much the hips move.  Enough to test the
+    protocol, lockstep, decoding and the safety stops."""
+
+    def __init__(self, rest: Sequence[float], wall_m: float = 2.0):
+        self.q = list(rest)
+        self.x = 0.0
+        self.t = 0.0
+        self.roll = self.pitch = 0.0
+        self.rate = [0.0, 0.0, 0.0]
+        self.wall_m = wall_m
+        self.fell = False
+        self.tilt_override: Optional[float] = None   # tests: force a roll
+
+    def reset(self):
+        pass
+
+    def step(self, targets: Optional[Sequence[float]], dt: float):
+        if targets is not None:
+            moved = 0.0
+            for j in range(12):
+                d = 0.5 * (targets[j] - self.q[j])
+                self.q[j] += d
+                if j % 3 == 1:
+                    moved += abs(d)
+            self.x += 0.2 * moved
+        pitch = 0.3 * ((self.q[1] + self.q[4]) - (self.q[7] + self.q[10])) / 2
+        roll = 0.3 * ((self.q[0] + self.q[6]) - (self.q[3] + self.q[9])) / 2
+        if self.tilt_override is not None:
+            roll = self.tilt_override
+        self.rate = [(roll - self.roll) / dt, (pitch - self.pitch) / dt, 0.0]
+        self.roll, self.pitch = roll, pitch
+        self.t += dt
+
+    def imu(self):
+        r, p = self.roll, self.pitch
+        acc = (-G * math.sin(p), G * math.cos(p) * math.sin(r), G * math.cos(p) * math.cos(r))
+        return acc, tuple(self.rate)
+
+    def range_m(self) -> float:
+        return self.wall_m - self.x
+
+    def truth(self) -> Dict[str, float]:
+        return {"x": self.x, "y": 0.0, "z": 0.1, "roll": self.roll, "pitch": self.pitch,
+                "fell": self.fell}
+
+
+class EnvBody:
+    """The PyBullet robot (sim.quadruped.env.QuadrupedEnv) advanced one
+    control tick per TICK: step(targets) with action_ticks = 1, the env's
+    own servo model (dead band, speed, torque) and sensors."""
+
+    def __init__(self, seed: int = 0, **env_kwargs):
+        from sim.quadruped.env import OBS_ACC, OBS_RANGE, OBS_RATE, QuadrupedEnv
+        self._acc, self._rate, self._range = OBS_ACC, OBS_RATE, OBS_RANGE
+        env_kwargs.setdefault("max_actions", 10 ** 9)
+        self.env = QuadrupedEnv(action_ticks=1, **env_kwargs)
+        self.seed = seed
+        self.reset()
+
+    def reset(self):
+        self.obs, self.info = self.env.reset(seed=self.seed)
+        self.targets = list(self.env.robot.rest)
+        self.fell = False
+
+    def step(self, targets: Optional[Sequence[float]], dt: float):
+        # PWM off: the servos hold nothing; the env has no limp mode, so the
+        # last targets stay (the firmware only switches off after its
+        # stop, at the rest pose).
+        if targets is not None:
+            self.targets = list(targets)
+        self.obs, _, _, _, self.info = self.env.step(self.targets)
+        self.fell = self.fell or bool(self.info["fell"])
+
+    def imu(self):
+        return tuple(self.obs[self._acc]), tuple(self.obs[self._rate])
+
+    def range_m(self) -> float:
+        return float(self.obs[self._range])
+
+    def truth(self) -> Dict[str, float]:
+        i = self.info
+        return {"x": i["x"], "y": i["y"], "z": i["z"], "roll": float(self.obs[0]),
+                "pitch": float(self.obs[1]), "fell": self.fell}
+
+    def close(self):
+        self.env.close()
+
+
+# ---- the bridge -----------------------------------------------------------------------
+
+class Bridge:
+    """Answers the firmware's protocol lines from the register models."""
+
+    def __init__(self, body, servo_map: ServoMap, osc_hz: float = 25e6,
+                 pca_addr: int = 0x40, imu_addr: int = 0x68, imu_who: int = 0x68,
+                 range_addr: Optional[int] = None, trace: Optional[list] = None):
+        self.body = body
+        self.servos = servo_map
+        self.pca = PCA9685(osc_hz)
+        self.imu = MPU6050(imu_who)
+        self.devices: Dict[int, RegisterDevice] = {pca_addr: self.pca, imu_addr: self.imu}
+        if range_addr is not None:
+            self.devices[range_addr] = VL53L0X(lambda: round(1000.0 * self.body.range_m()))
+        self.time_ns = 0
+        self.ticks = 0
+        self.trace = trace
+        self.bye: Optional[str] = None
+        self.pwm_off_ticks = 0
+        self._load_imu()
+
+    def _load_imu(self):
+        acc, gyro = self.body.imu()
+        self.imu.set_sample(acc, gyro)
+
+    def transfer(self, msgs):
+        out = []
+        for kind, addr, payload in msgs:
+            dev = self.devices.get(addr)
+            if dev is None:
+                raise BusError(errno.ENXIO)
+            if kind == "W":
+                dev.write(payload)
+            else:
+                out.append(dev.read(payload))
+        # a reconfigured IMU range re-encodes the current sample
+        self._load_imu()
+        return out
+
+    def tick(self, dt_ns: int) -> int:
+        targets = self.servos.angles(self.pca)
+        if targets is None:
+            self.pwm_off_ticks += 1
+        self.body.step(targets, dt_ns / 1e9)
+        self.time_ns += dt_ns
+        self.ticks += 1
+        self._load_imu()
+        if self.trace is not None:
+            row = {"tick": self.ticks, "t_s": self.time_ns / 1e9, "pwm_on": targets is not None}
+            row.update(self.body.truth())
+            row.update({f"q{j}": (targets[j] if targets else None) for j in range(12)})
+            self.trace.append(row)
+        return self.time_ns
+
+    def handle(self, line: str) -> str:
+        parts = line.split()
+        if not parts:
+            return f"ERR {errno.EINVAL}"
+        cmd = parts[0]
+        try:
+            if cmd == "HELLO":
+                return "OK " + PROTOCOL if " ".join(parts[1:]) == PROTOCOL else \
+                    f"ERR {errno.EPROTO}"
+            if cmd == "XFER":
+                n = int(parts[1])
+                msgs = []
+                for m in parts[2:2 + n]:
+                    kind, rest = m[0], m[1:]
+                    addr_hex, _, data = rest.partition(":")
+                    addr = int(addr_hex, 16)
+                    if kind == "W":
+                        msgs.append(("W", addr, bytes.fromhex(data)))
+                    elif kind == "R":
+                        msgs.append(("R", addr, int(data)))
+                    else:
+                        return f"ERR {errno.EINVAL}"
+                reads = self.transfer(msgs)
+                return " ".join(["OK"] + [r.hex() for r in reads])
+            if cmd == "TICK":
+                return f"OK {self.tick(int(parts[1]))}"
+            if cmd == "BYE":
+                self.bye = " ".join(parts[1:])
+                return "OK"
+        except BusError as e:
+            return f"ERR {e.code}"
+        except (ValueError, IndexError):
+            return f"ERR {errno.EINVAL}"
+        return f"ERR {errno.EINVAL}"
+
+    def serve(self, rfile, wfile, max_ticks: Optional[int] = None):
+        """Answer lines until BYE or end of file."""
+        for raw in rfile:
+            reply = self.handle(raw.decode("ascii", "replace").strip())
+            wfile.write(reply.encode("ascii") + b"\n")
+            wfile.flush()
+            if self.bye is not None:
+                break
+
+
+def run_firmware(firmware: os.PathLike, config: os.PathLike, body, servo_map: ServoMap,
+                 extra_args: Sequence[str] = (), range_addr: Optional[int] = None,
+                 trace: Optional[list] = None, log_path: Optional[os.PathLike] = None,
+                 timeout_s: float = 600.0) -> Dict[str, object]:
+    """Start the firmware on the stdio bus, serve it until it ends; returns
+    its exit code, the bridge's tick count and BYE reason."""
+    cmd = [str(firmware), "--config", str(config), "--bus", "stdio", *extra_args]
+    log = open(log_path, "wb") if log_path else subprocess.DEVNULL
+    try:
+        proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=log)
+        bridge = Bridge(body, servo_map, range_addr=range_addr, trace=trace)
+        try:
+            bridge.serve(proc.stdout, proc.stdin)
+        except BrokenPipeError:
+            pass
+        try:
+            proc.stdin.close()
+        except BrokenPipeError:
+            pass
+        code = proc.wait(timeout=timeout_s)
+    finally:
+        if log_path:
+            log.close()
+    return {"exit_code": code, "ticks": bridge.ticks, "bye": bridge.bye,
+            "time_s": bridge.time_ns / 1e9, "pwm_off_ticks": bridge.pwm_off_ticks,
+            "pwm_off_at_end": bridge.servos.angles(bridge.pca) is None}
+
+
+def write_trace(rows: List[dict], path: os.PathLike) -> None:
+    if not rows:
+        return
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m sim.sitl.bridge",
+        description="Run the needsbot firmware binary against a simulated body in lockstep "
+                    "(SITL): the bridge emulates the PCA9685, MPU-6050 and VL53L0X registers.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--firmware", default="build/firmware/host/needsbot",
+                   help="the firmware binary (make firmware)")
+    p.add_argument("--config", required=True, help="the firmware's runtime config INI")
+    p.add_argument("--calibration", default=None,
+                   help="servo calibration INI (default: the config's [paths] calibration)")
+    p.add_argument("--body", choices=("env", "standin"), default="env",
+                   help="env: the PyBullet robot; standin: kinematics only")
+    p.add_argument("--seed", type=int, default=0, help="env seed")
+    p.add_argument("--range", dest="range_sensor", action="store_true",
+                   help="emulate the VL53L0X even if the config's [bus] range_sensor is none")
+    p.add_argument("--trace", default=None, help="CSV of the body's ground truth per tick")
+    p.add_argument("--log", default=None, help="file for the firmware's log (stderr)")
+    p.add_argument("firmware_args", nargs="*", help="extra firmware arguments (after --)")
+    a = p.parse_args(argv)
+    cfg = configparser.ConfigParser(interpolation=None, inline_comment_prefixes=(";",))
+    cfg.read(a.config)
+    cal = a.calibration or cfg.get("paths", "calibration", fallback=None)
+    if not cal:
+        print("bridge: no servo calibration: give --calibration or [paths] calibration",
+              file=sys.stderr)
+        return 2
+    cal = Path(cal) if Path(cal).is_absolute() else Path(a.config).parent / cal
+    servo_map = ServoMap(cal)
+    if a.body == "env":
+        body = EnvBody(seed=a.seed)
+    else:
+        from sim.quadruped.robot import load_robot
+        body = StandInBody(load_robot().rest)
+    rows: list = []
+    want_range = a.range_sensor or cfg.get("bus", "range_sensor", fallback="none") == "vl53l0x"
+    range_addr = int(cfg.get("bus", "range_address", fallback="0x29"), 0)
+    res = run_firmware(a.firmware, a.config, body, servo_map, a.firmware_args,
+                       range_addr=range_addr if want_range else None,
+                       trace=rows if a.trace else None, log_path=a.log)
+    if a.trace:
+        write_trace(rows, a.trace)
+    t = body.truth()
+    print(f"bridge: firmware exit {res['exit_code']} ({res['bye']}), {res['ticks']} ticks = "
+          f"{res['time_s']:.2f} s simulated; body x {t['x']:.3f} m, y {t['y']:.3f} m, "
+          f"fell {t['fell']}")
+    return 0 if res["exit_code"] == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

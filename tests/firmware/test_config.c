@@ -1,0 +1,240 @@
+/*
+ * test_config.c - the runtime config, servo calibration, IMU settings and
+ * robot description loaders: the shipped examples load, bad values are
+ * refused naming the key and the fix, limits are never exceeded.
+ */
+#include "fw_test.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fw_config.h"
+#include "fw_robot.h"
+
+static void test_examples_load(void **state)
+{
+    fw_config c;
+    fw_calibration cal;
+    mpu_config m;
+    nl_quad_robot r;
+    char err[1024] = "";
+    int j;
+    (void)state;
+    fw_config_default(&c);
+    assert_int_equal(fw_config_load(&c, "firmware/config/needsbot.ini", err,
+                                    sizeof err), 0);
+    assert_string_equal(c.i2c, "/dev/i2c-1");
+    assert_int_equal(c.pca9685_address, 0x40);
+    assert_true(fabs(c.rate_hz - 50.0) < 1e-12);
+    assert_string_equal(c.policy, "/var/lib/needsbot/policy.nlp");
+    assert_int_equal(fw_servo_load(&cal, "firmware/config/servo_calibration.ini",
+                                   err, sizeof err), 0);
+    for (j = 0; j < FW_JOINTS; j++)
+        assert_int_equal(cal.servo[j].channel, j);
+    assert_int_equal(fw_imu_load(&m, "firmware/config/imu.ini", err, sizeof err), 0);
+    assert_int_equal(m.address, 0x68);
+    assert_int_equal(m.gyro_range_dps, 500);
+    if (fw_robot_load(&r, "shared/robot.ini", err, sizeof err) != 0)
+        fail_msg("robot.ini: %s", err);
+    assert_int_equal(r.channel[11], 11);
+}
+
+/* Load `text` as a runtime config; expect -EINVAL and every needle in the
+ * message. */
+static void expect_config_error(const char *text, const char *n1,
+                                const char *n2)
+{
+    const char *path = fw_test_path("bad.ini");
+    fw_config c;
+    char err[1024] = "";
+    fw_test_write(path, text);
+    fw_config_default(&c);
+    assert_int_equal(fw_config_load(&c, path, err, sizeof err), -EINVAL);
+    if (!strstr(err, n1) || (n2 && !strstr(err, n2)))
+        fail_msg("message \"%s\" lacks \"%s\" / \"%s\"", err, n1, n2 ? n2 : "");
+    assert_non_null(strstr(err, "fix"));
+}
+
+static void test_bad_runtime_config(void **state)
+{
+    (void)state;
+    expect_config_error("[loop]\nrate_hz = fast\n", "rate_hz", "not a number");
+    expect_config_error("[loop]\nrate_hz = 5000\n", "rate_hz", "out of range");
+    expect_config_error("[safety]\ntilt_limit_deg = 95\n", "tilt_limit_deg", "89");
+    expect_config_error("[safety]\nafter_stop = maybe\n", "after_stop", "wait_level");
+    expect_config_error("[bus]\ni2c = i2c-1\n", "[bus] i2c", "/dev/i2c-1");
+    expect_config_error("[bus]\npca9685_address = 0x20\n", "pca9685_address", NULL);
+    expect_config_error("[loop]\nratehz = 50\n", "ratehz", "unknown key");
+    expect_config_error("[learn]\nexploration_cap = 1.5\n", "exploration_cap", NULL);
+    expect_config_error("[learn]\ngrowth_source = gps\n", "growth_source", "estimate");
+    expect_config_error("[loop]\noverrun_limit = -3\n", "overrun_limit", NULL);
+    /* the line number is named */
+    expect_config_error("[loop]\nrate_hz = 50\n\nbias_s = x\n", ":4:", "bias_s");
+}
+
+static void test_config_cross_check(void **state)
+{
+    fw_config c;
+    char err[512] = "";
+    (void)state;
+    fw_config_default(&c);
+    c.learn = 1;
+    c.growth_source = FW_GROWTH_RANGE;
+    assert_int_equal(fw_config_check(&c, err, sizeof err), -EINVAL);
+    assert_non_null(strstr(err, "range_sensor"));
+    c.range_sensor = 1;
+    assert_int_equal(fw_config_check(&c, err, sizeof err), 0);
+}
+
+static const char *servo_text(int skip_joint, const char *extra_for_fl_hip)
+{
+    static char text[8192];
+    size_t n = 0;
+    int j;
+    text[0] = 0;
+    for (j = 0; j < FW_JOINTS; j++) {
+        if (j == skip_joint)
+            continue;
+        n += (size_t)snprintf(text + n, sizeof text - n,
+                              "[servo.%s]\nchannel = %d\ncenter_us = 1500\n"
+                              "direction = 1\nus_per_rad = 636.6\n"
+                              "min_us = 600\nmax_us = 2400\n%s\n",
+                              fw_joint_names[j], j,
+                              j == 1 && extra_for_fl_hip ? extra_for_fl_hip : "");
+    }
+    return text;
+}
+
+static void expect_servo_error(const char *text, const char *n1, const char *n2)
+{
+    const char *path = fw_test_path("bad_servo.ini");
+    fw_calibration cal;
+    char err[1024] = "";
+    fw_test_write(path, text);
+    assert_int_equal(fw_servo_load(&cal, path, err, sizeof err), -EINVAL);
+    if (!strstr(err, n1) || (n2 && !strstr(err, n2)))
+        fail_msg("message \"%s\" lacks \"%s\" / \"%s\"", err, n1, n2 ? n2 : "");
+}
+
+static void test_bad_calibration(void **state)
+{
+    const char *path = fw_test_path("good_servo.ini");
+    fw_calibration cal;
+    char err[512];
+    (void)state;
+    fw_test_write(path, servo_text(-1, NULL));
+    assert_int_equal(fw_servo_load(&cal, path, err, sizeof err), 0);
+    expect_servo_error(servo_text(4, NULL), "fr_hip", "missing");
+    expect_servo_error(servo_text(-1, "channel = 0\n"), "fl_hip", "channel used twice");
+    expect_servo_error(servo_text(-1, "min_us = 2500\n"), "fl_hip", "min_us");
+    expect_servo_error(servo_text(-1, "direction = 2\n"), "direction", "1 or -1");
+    expect_servo_error(servo_text(-1, "center_us = 2450\n"), "fl_hip", "center_us");
+    expect_servo_error(servo_text(-1, "speed = 3\n"), "speed", "unknown key");
+    expect_servo_error("[servo.fl_elbow]\nchannel = 1\n", "fl_elbow", "unknown joint");
+}
+
+static void test_bad_imu_settings(void **state)
+{
+    const char *path = fw_test_path("bad_imu.ini");
+    mpu_config m;
+    char err[512];
+    (void)state;
+    fw_test_write(path, "[imu]\ngyro_range_dps = 300\n");
+    assert_int_equal(fw_imu_load(&m, path, err, sizeof err), -EINVAL);
+    assert_non_null(strstr(err, "gyro_range_dps"));
+    assert_non_null(strstr(err, "2000"));
+    fw_test_write(path, "[imu]\ntype = bmi160\n");
+    assert_int_equal(fw_imu_load(&m, path, err, sizeof err), -EINVAL);
+    assert_non_null(strstr(err, "mpu6050"));
+    fw_test_write(path, "[calibration]\ngyro_bias_w = 0.1\n");
+    assert_int_equal(fw_imu_load(&m, path, err, sizeof err), -EINVAL);
+    fw_test_write(path, "[imu]\ndlpf_hz = 44\n[calibration]\ngyro_bias_z = 0.01\n"
+                        "accel_scale_y = 1.01\ncalibrated = 1\n");
+    assert_int_equal(fw_imu_load(&m, path, err, sizeof err), 0);
+    assert_true(fabs(m.gyro_bias[2] - 0.01) < 1e-15);
+    assert_true(fabs(m.accel_scale[1] - 1.01) < 1e-15);
+    assert_int_equal(m.calibrated, 1);
+}
+
+static void test_bad_robot(void **state)
+{
+    /* robot.ini with one joint key removed, and with an unknown key */
+    const char *path = fw_test_path("bad_robot.ini");
+    char line[512], err[1024] = "";
+    FILE *in = fopen("shared/robot.ini", "r"), *out;
+    nl_quad_robot r;
+    int in_knee = 0;
+    (void)state;
+    assert_non_null(in);
+    out = fopen(path, "w");
+    assert_non_null(out);
+    while (fgets(line, sizeof line, in)) {
+        if (line[0] == '[')
+            in_knee = strstr(line, "[joint.rr_knee]") != NULL;
+        if (in_knee && !strncmp(line, "upper_rad", 9))
+            continue;
+        fputs(line, out);
+    }
+    fclose(in);
+    fclose(out);
+    assert_int_equal(fw_robot_load(&r, path, err, sizeof err), -EINVAL);
+    if (!strstr(err, "rr_knee") || !strstr(err, "upper_rad"))
+        fail_msg("message \"%s\" does not name [joint.rr_knee] upper_rad", err);
+    fw_test_write(path, "[body]\nlength_mm = 200\n");
+    assert_int_equal(fw_robot_load(&r, path, err, sizeof err), -EINVAL);
+    assert_non_null(strstr(err, "length_mm"));
+}
+
+static void test_pulse_limits(void **state)
+{
+    fw_calibration cal;
+    nl_quad_robot r;
+    char err[512];
+    int j, k, c;
+    uint32_t s = 12345;
+    (void)state;
+    assert_int_equal(fw_robot_load(&r, "shared/robot.ini", err, sizeof err), 0);
+    assert_int_equal(fw_servo_load(&cal, "firmware/config/servo_calibration.ini",
+                                   err, sizeof err), 0);
+    /* tight pulse limits on one joint: they win over the joint limits */
+    cal.servo[1].min_us = 1400;
+    cal.servo[1].max_us = 1700;
+    for (k = 0; k < 20000; k++) {
+        double q, us, lo, hi;
+        s = s * 1664525u + 1013904223u;
+        j = (int)(s % FW_JOINTS);
+        q = ((double)(s >> 8) / (1 << 24) - 0.5) * 20.0;  /* -10..10 rad */
+        if (k % 1000 == 0) q = (k % 2000) ? HUGE_VAL : -HUGE_VAL;
+        if (k % 1500 == 0) q = NAN;
+        us = fw_joint_pulse(&r, &cal, j, q, &c);
+        assert_true(us >= cal.servo[j].min_us && us <= cal.servo[j].max_us);
+        /* and the angle it stands for is within the joint limits */
+        lo = cal.servo[j].center_us + cal.servo[j].direction *
+             cal.servo[j].us_per_rad * r.lower_rad[j];
+        hi = cal.servo[j].center_us + cal.servo[j].direction *
+             cal.servo[j].us_per_rad * r.upper_rad[j];
+        if (lo > hi) { double t = lo; lo = hi; hi = t; }
+        assert_true(us >= lo - 1e-9 && us <= hi + 1e-9);
+    }
+    /* in range: no clamp, exact */
+    assert_true(fabs(fw_joint_pulse(&r, &cal, 0, 0.1, &c) - (1500 + 63.66)) < 1e-9);
+    assert_int_equal(c, 0);
+    assert_true(fabs(fw_joint_pulse(&r, &cal, 3, 0.1, &c) - (1500 - 63.66)) < 1e-9);
+}
+
+int fw_test_config(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_examples_load),
+        cmocka_unit_test(test_bad_runtime_config),
+        cmocka_unit_test(test_config_cross_check),
+        cmocka_unit_test(test_bad_calibration),
+        cmocka_unit_test(test_bad_imu_settings),
+        cmocka_unit_test(test_bad_robot),
+        cmocka_unit_test(test_pulse_limits),
+    };
+    return cmocka_run_group_tests_name("firmware config", tests, NULL, NULL);
+}

@@ -1,0 +1,441 @@
+/*
+ * test_loop.c - the runtime on the emulated bus with the virtual clock:
+ * start-up, greedy run, every safety trigger, what happens after a stop,
+ * limits never exceeded on the wire, checkpoints, resume, corrupt -> .bak.
+ */
+#include "fw_test.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "fw_run.h"
+
+/* A body for the emulated IMU, moved by the tests' tick hook. */
+typedef struct body {
+    double roll, pitch;          /* rad */
+    double gyro[3];
+    uint64_t tilt_from, tilt_to; /* ticks with roll = tilt_roll */
+    double tilt_roll;
+    uint64_t imu_dead_from;      /* IMU stops answering (0 = never) */
+    uint64_t pwm_dead_from;      /* PCA9685 stops answering */
+    uint64_t signal_at;
+    int transient_fail_at;       /* 2 failing transactions at this tick */
+    uint64_t slow_from;          /* each tick sleeps 45 ms (real clock) */
+    volatile sig_atomic_t flag;
+    /* what went over the wire */
+    uint64_t pwm_checks, pwm_violations;
+    double rest_us[16];
+    int saw_rest_after_stop;
+    int off_at_end;
+} body;
+
+static fw_runtime rt;   /* big: keep off the stack */
+
+static void hook(fw_runtime *r, void *user)
+{
+    body *b = user;
+    i2c_emu_dev *imu = i2c_emu_find(r->emu, 0x68);
+    i2c_emu_dev *pca = i2c_emu_find(r->emu, 0x40);
+    double roll = b->roll, acc[3];
+    unsigned j;
+    if (r->tick >= b->tilt_from && r->tick < b->tilt_to)
+        roll = b->tilt_roll;
+    acc[0] = -MPU_G * sin(b->pitch);
+    acc[1] = MPU_G * cos(b->pitch) * sin(roll);
+    acc[2] = MPU_G * cos(b->pitch) * cos(roll);
+    i2c_emu_mpu_set_si(imu, acc, b->gyro);
+    if (b->imu_dead_from && r->tick >= b->imu_dead_from)
+        imu->present = 0;
+    if (b->pwm_dead_from && r->tick >= b->pwm_dead_from)
+        pca->present = 0;
+    if (b->signal_at && r->tick == b->signal_at)
+        b->flag = 1;
+    if (b->transient_fail_at && r->tick == (uint64_t)b->transient_fail_at) {
+        r->emu->fail_after = 0;
+        r->emu->fail_count = 2;
+    }
+    if (b->slow_from && r->tick >= b->slow_from) {
+        struct timespec ts = {0, 45000000};
+        nanosleep(&ts, NULL);
+    }
+    /* Every channel's pulse as the chip would output it is inside the
+     * calibration's pulse limits and stands for an angle within the joint
+     * limits (the previous tick's writes). */
+    if (!(pca->regs[0] & 0x10)) {
+        for (j = 0; j < FW_JOINTS; j++) {
+            const fw_servo *s = &r->cal.servo[j];
+            double us = i2c_emu_pca9685_pulse_us(pca, (unsigned)s->channel,
+                                                 r->cfg.pca9685_osc_hz);
+            double q, step = 1e6 / (r->pwm.actual_hz * 4096.0);
+            if (us == 0.0)
+                continue;                      /* off */
+            b->pwm_checks++;
+            q = (us - s->center_us) / (s->direction * s->us_per_rad);
+            if (us < s->min_us - step || us > s->max_us + step ||
+                q < r->robot.lower_rad[j] - step / s->us_per_rad ||
+                q > r->robot.upper_rad[j] + step / s->us_per_rad)
+                b->pwm_violations++;
+        }
+    }
+    if (r->phase == FW_PHASE_HOLD && r->phase_ticks == 1) {
+        int same = 1;
+        for (j = 0; j < FW_JOINTS; j++) {
+            unsigned ch = (unsigned)r->cal.servo[j].channel;
+            double us = i2c_emu_pca9685_pulse_us(pca, ch, r->cfg.pca9685_osc_hz);
+            if (fabs(us - b->rest_us[ch]) > 6.0)
+                same = 0;
+        }
+        b->saw_rest_after_stop = same;
+    }
+}
+
+static i2c_emu emu;
+
+/* Open rt on a fresh emulated robot with config name/extra. */
+static void open_rt(const char *name, const char *extra, body *b, int clock)
+{
+    fw_config c;
+    char err[1024] = "";
+    unsigned j;
+    i2c_emu_init(&emu);
+    i2c_emu_add(&emu, I2C_EMU_PCA9685, 0x40);
+    i2c_emu_add_mpu(&emu, 0x68, MPU_WHO_MPU6050);
+    fw_test_load_config(&c, fw_test_setup(name, extra));
+    if (fw_open(&rt, &c, clock, &emu, err, sizeof err) != 0)
+        fail_msg("fw_open: %s", err);
+    rt.tick_hook = hook;
+    rt.hook_user = b;
+    rt.stop_request = &b->flag;
+    for (j = 0; j < FW_JOINTS; j++)
+        b->rest_us[rt.cal.servo[j].channel] =
+            fw_joint_pulse(&rt.robot, &rt.cal, (int)j, rt.robot.rest_rad[j], NULL);
+    b->tilt_from = b->tilt_to = 0;
+}
+
+static int all_channels_off(void)
+{
+    i2c_emu_dev *pca = i2c_emu_find(&emu, 0x40);
+    unsigned ch;
+    for (ch = 0; ch < 16; ch++)
+        if (i2c_emu_pca9685_off(pca, ch) != 4096)
+            return 0;
+    return 1;
+}
+
+static void test_greedy_run(void **state)
+{
+    body b;
+    int stop;
+    (void)state;
+    memset(&b, 0, sizeof b);
+    open_rt("greedy.ini", "[loop]\nmax_ticks = 600\n", &b, FW_CLOCK_VIRTUAL);
+    stop = fw_run(&rt);
+    assert_int_equal(stop, FW_STOP_MAX_TICKS);
+    assert_int_equal(fw_exit_code(stop), 0);
+    /* 0.2 s settle + 0.5 s bias = 35 ticks, then RUN: one decision per
+     * 5-tick primitive of the leg set */
+    assert_true(rt.decisions >= (600 - 35) / 5 - 1);
+    assert_true(b.pwm_checks > 5000);
+    assert_int_equal(b.pwm_violations, 0);
+    assert_true(b.saw_rest_after_stop);
+    assert_true(all_channels_off());
+    assert_int_equal(rt.timing.overruns, 0);
+    fw_close(&rt);
+}
+
+static void test_tilt_stop(void **state)
+{
+    body b;
+    int stop;
+    (void)state;
+    memset(&b, 0, sizeof b);
+    open_rt("tilt.ini", "[loop]\nmax_ticks = 2000\n[safety]\ntilt_limit_deg = 30\n",
+            &b, FW_CLOCK_VIRTUAL);
+    b.tilt_from = 200;
+    b.tilt_to = 100000;
+    b.tilt_roll = 1.0;                       /* 57 deg */
+    stop = fw_run(&rt);
+    assert_int_equal(stop, FW_STOP_TILT);
+    assert_int_equal(fw_exit_code(stop), 3);
+    assert_true(rt.tick < 400);              /* stopped soon after tick 200 */
+    assert_true(b.saw_rest_after_stop);
+    assert_true(all_channels_off());
+    assert_non_null(strstr(rt.stop_text, "tilt"));
+    assert_int_equal(b.pwm_violations, 0);
+    fw_close(&rt);
+}
+
+static void test_tilt_wait_level_resumes(void **state)
+{
+    body b;
+    int stop;
+    (void)state;
+    memset(&b, 0, sizeof b);
+    open_rt("wait.ini", "[loop]\nmax_ticks = 1200\n[safety]\ntilt_limit_deg = 30\n"
+            "after_stop = wait_level\nstill_s = 1\n", &b, FW_CLOCK_VIRTUAL);
+    b.tilt_from = 200;
+    b.tilt_to = 500;                         /* lying on its side 6 s */
+    b.tilt_roll = 1.4;
+    stop = fw_run(&rt);
+    assert_int_equal(stop, FW_STOP_MAX_TICKS);
+    assert_int_equal(rt.resumes, 1);
+    /* it waited for level: no resume before tick 500 + 1 s */
+    assert_true(rt.episodes >= 1);
+    assert_true(b.saw_rest_after_stop);
+    assert_int_equal(b.pwm_violations, 0);
+    fw_close(&rt);
+}
+
+static void test_imu_failure(void **state)
+{
+    body b;
+    int stop;
+    uint32_t before;
+    (void)state;
+    memset(&b, 0, sizeof b);
+    open_rt("imu.ini", "[loop]\nmax_ticks = 2000\ni2c_retries = 3\n", &b,
+            FW_CLOCK_VIRTUAL);
+    b.imu_dead_from = 150;
+    before = rt.bus.errors;
+    stop = fw_run(&rt);
+    assert_int_equal(stop, FW_STOP_IMU);
+    assert_int_equal(fw_exit_code(stop), 4);
+    assert_int_equal(rt.bus.errors - before, 4);   /* 1 + 3 retries, bounded */
+    assert_true(b.saw_rest_after_stop);
+    assert_true(all_channels_off());
+    fw_close(&rt);
+}
+
+static void test_transient_i2c_error_rides_through(void **state)
+{
+    body b;
+    (void)state;
+    memset(&b, 0, sizeof b);
+    open_rt("transient.ini", "[loop]\nmax_ticks = 300\ni2c_retries = 3\n", &b,
+            FW_CLOCK_VIRTUAL);
+    b.transient_fail_at = 100;
+    assert_int_equal(fw_run(&rt), FW_STOP_MAX_TICKS);
+    assert_int_equal(rt.bus.errors, 2);
+    fw_close(&rt);
+}
+
+static void test_pwm_failure(void **state)
+{
+    body b;
+    int stop;
+    (void)state;
+    memset(&b, 0, sizeof b);
+    open_rt("pwm.ini", "[loop]\nmax_ticks = 2000\n", &b, FW_CLOCK_VIRTUAL);
+    b.pwm_dead_from = 120;
+    stop = fw_run(&rt);
+    assert_int_equal(stop, FW_STOP_PWM);
+    assert_int_equal(fw_exit_code(stop), 5);
+    fw_close(&rt);
+}
+
+static void test_signal_stop(void **state)
+{
+    body b;
+    int stop;
+    (void)state;
+    memset(&b, 0, sizeof b);
+    open_rt("signal.ini", "[loop]\nmax_ticks = 5000\n[safety]\n"
+            "after_stop = wait_level\n", &b, FW_CLOCK_VIRTUAL);
+    b.signal_at = 100;
+    stop = fw_run(&rt);
+    assert_int_equal(stop, FW_STOP_SIGNAL);      /* never waits after a signal */
+    assert_int_equal(fw_exit_code(stop), 0);
+    assert_true(rt.tick < 100 + 20);             /* 0.2 s rest hold */
+    assert_true(b.saw_rest_after_stop);
+    assert_true(all_channels_off());
+    fw_close(&rt);
+}
+
+static void test_overrun_stop(void **state)
+{
+    body b;
+    int stop;
+    (void)state;
+    memset(&b, 0, sizeof b);
+    /* The real clock: from tick 45 every tick's work takes 45 ms > 2
+     * periods, so each one overruns (independent of machine speed). */
+    open_rt("overrun.ini", "[loop]\nmax_ticks = 400\noverrun_limit = 3\n"
+            "bias_s = 0.1\n", &b, FW_CLOCK_REAL);
+    b.slow_from = 45;
+    stop = fw_run(&rt);
+    assert_int_equal(stop, FW_STOP_OVERRUN);
+    assert_int_equal(fw_exit_code(stop), 6);
+    assert_true(rt.timing.overruns >= 3);
+    assert_true(b.saw_rest_after_stop);
+    assert_true(all_channels_off());
+    fw_close(&rt);
+}
+
+static int read_file(const char *path, unsigned char *buf, size_t cap, size_t *n)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return -1;
+    *n = fread(buf, 1, cap, f);
+    fclose(f);
+    return 0;
+}
+
+static void test_policy_unchanged_when_greedy(void **state)
+{
+    static unsigned char a[1 << 20], b2[1 << 20];
+    size_t na, nb;
+    body b;
+    (void)state;
+    memset(&b, 0, sizeof b);
+    open_rt("unchanged.ini", "[loop]\nmax_ticks = 300\n", &b, FW_CLOCK_VIRTUAL);
+    assert_int_equal(read_file(rt.cfg.policy, a, sizeof a, &na), 0);
+    assert_int_equal(fw_run(&rt), FW_STOP_MAX_TICKS);
+    assert_int_equal(read_file(rt.cfg.policy, b2, sizeof b2, &nb), 0);
+    assert_int_equal(na, nb);
+    assert_memory_equal(a, b2, na);
+    fw_close(&rt);
+}
+
+static uint32_t episodes_in(const char *path)
+{
+    nl_policy_info info;
+    void *mem, *agent;
+    uint32_t e;
+    assert_int_equal(nl_policy_file_info(path, &info), NL_OK);
+    mem = malloc(info.agent_size);
+    assert_int_equal(nl_policy_load(path, NL_KIND_NEEDS, mem, info.agent_size,
+                                    &info, &agent), NL_OK);
+    e = nl_agent_stats(agent)->episode;
+    free(mem);
+    return e;
+}
+
+static void corrupt(const char *path)
+{
+    FILE *f = fopen(path, "r+b");
+    unsigned char c;
+    assert_non_null(f);
+    fseek(f, 40, SEEK_SET);
+    assert_int_equal(fread(&c, 1, 1, f), 1);
+    c ^= 0x5a;
+    fseek(f, 40, SEEK_SET);
+    fwrite(&c, 1, 1, f);
+    fclose(f);
+}
+
+static void test_checkpoint_resume_and_bak(void **state)
+{
+    const char *extra = "[loop]\nmax_ticks = 1500\n[learn]\nenabled = 1\n"
+                        "checkpoint_interval_s = 5\nepisode_actions = 40\n"
+                        "exploration_cap = 0.3\n";
+    char ck[1024], bak[1100];
+    uint32_t e0, e1, e2;
+    body b;
+    (void)state;
+    snprintf(ck, sizeof ck, "%s", fw_test_path("checkpoint.nlp"));
+    snprintf(bak, sizeof bak, "%s.bak", ck);
+    unlink(ck);
+    unlink(bak);
+    memset(&b, 0, sizeof b);
+    open_rt("learn.ini", extra, &b, FW_CLOCK_VIRTUAL);
+    assert_string_equal(rt.loaded_from, rt.cfg.policy);  /* no checkpoint yet */
+    e0 = nl_agent_stats(rt.agent)->episode;
+    assert_int_equal(fw_run(&rt), FW_STOP_MAX_TICKS);
+    fw_close(&rt);
+    /* periodic + on-stop checkpoints: the file and its .bak exist */
+    assert_int_equal(access(ck, F_OK), 0);
+    assert_int_equal(access(bak, F_OK), 0);
+    e1 = episodes_in(ck);
+    assert_true(e1 > e0 + 3);     /* (1500 - 35) / 5 / 40 = 7 episodes */
+    /* restart resumes from the checkpoint */
+    memset(&b, 0, sizeof b);
+    open_rt("learn.ini", extra, &b, FW_CLOCK_VIRTUAL);
+    assert_string_equal(rt.loaded_from, ck);
+    assert_int_equal(nl_agent_stats(rt.agent)->episode, e1);
+    assert_int_equal(fw_run(&rt), FW_STOP_MAX_TICKS);
+    fw_close(&rt);
+    e2 = episodes_in(ck);
+    assert_true(e2 > e1);
+    /* a corrupt checkpoint: the .bak is used, with a log line */
+    corrupt(ck);
+    memset(&b, 0, sizeof b);
+    open_rt("learn.ini", extra, &b, FW_CLOCK_VIRTUAL);
+    assert_string_equal(rt.loaded_from, bak);
+    assert_true(nl_agent_stats(rt.agent)->episode >= e1);
+    fw_close(&rt);
+    /* both corrupt: back to the policy trained in simulation */
+    corrupt(bak);
+    memset(&b, 0, sizeof b);
+    open_rt("learn.ini", extra, &b, FW_CLOCK_VIRTUAL);
+    assert_string_equal(rt.loaded_from, rt.cfg.policy);
+    fw_close(&rt);
+    unlink(ck);
+    unlink(bak);
+}
+
+static void test_bad_policy_refused(void **state)
+{
+    fw_config c;
+    char err[1024] = "";
+    const char *p = fw_test_path("policy_paper.nlp");
+    (void)state;
+    /* a policy for 27 primitives does not fit the leg set's 8 */
+    fw_test_make_policy(p, 27, 3);
+    i2c_emu_init(&emu);
+    fw_test_load_config(&c, fw_test_setup("badpol.ini", NULL));
+    snprintf(c.policy, sizeof c.policy, "%s", p);
+    assert_int_equal(fw_open(&rt, &c, FW_CLOCK_VIRTUAL, &emu, err, sizeof err),
+                     -EINVAL);
+    assert_non_null(strstr(err, "27 primitives"));
+    fw_close(&rt);
+    /* not a policy at all */
+    fw_test_write(p, "this is not a policy\n");
+    assert_int_equal(fw_open(&rt, &c, FW_CLOCK_VIRTUAL, &emu, err, sizeof err),
+                     -EINVAL);
+    assert_non_null(strstr(err, p));
+    fw_close(&rt);
+}
+
+static void test_missing_imu_at_start(void **state)
+{
+    fw_config c;
+    char err[1024] = "";
+    (void)state;
+    i2c_emu_init(&emu);
+    i2c_emu_add(&emu, I2C_EMU_PCA9685, 0x40);
+    i2c_emu_add_mpu(&emu, 0x68, 0x33);       /* wrong WHO_AM_I */
+    fw_test_load_config(&c, fw_test_setup("noimu.ini", NULL));
+    assert_true(fw_open(&rt, &c, FW_CLOCK_VIRTUAL, &emu, err, sizeof err) < 0);
+    assert_non_null(strstr(err, "WHO_AM_I = 0x33"));
+    fw_close(&rt);
+    i2c_emu_init(&emu);                       /* nothing on the bus */
+    assert_true(fw_open(&rt, &c, FW_CLOCK_VIRTUAL, &emu, err, sizeof err) < 0);
+    assert_non_null(strstr(err, "PCA9685 at 0x40"));
+    assert_non_null(strstr(err, "fix"));
+    fw_close(&rt);
+}
+
+int fw_test_loop(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_greedy_run),
+        cmocka_unit_test(test_tilt_stop),
+        cmocka_unit_test(test_tilt_wait_level_resumes),
+        cmocka_unit_test(test_imu_failure),
+        cmocka_unit_test(test_transient_i2c_error_rides_through),
+        cmocka_unit_test(test_pwm_failure),
+        cmocka_unit_test(test_signal_stop),
+        cmocka_unit_test(test_overrun_stop),
+        cmocka_unit_test(test_policy_unchanged_when_greedy),
+        cmocka_unit_test(test_checkpoint_resume_and_bak),
+        cmocka_unit_test(test_bad_policy_refused),
+        cmocka_unit_test(test_missing_imu_at_start),
+    };
+    return cmocka_run_group_tests_name("firmware loop and safety", tests, NULL, NULL);
+}

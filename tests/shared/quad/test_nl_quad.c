@@ -1,0 +1,378 @@
+/*
+ * test_nl_quad.c - cmocka tests of shared/nl_quad.c: robot.ini through
+ * inih (as the firmware reads it), the key table's errors, kinematics,
+ * sensing, key bins, both primitive sets and the policy.ini keys.
+ *
+ * Run from the repository root (reads shared/robot.ini), or pass the path
+ * of robot.ini as the first argument.
+ */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include <cmocka.h>
+#include <ini.h>
+
+#include "nl_quad.h"
+
+static const char *robot_ini_path = "shared/robot.ini";
+
+/* |a - b| <= eps in double precision (cmocka's float assert is float). */
+#define assert_double_equal(a, b, eps) near((a), (b), (eps), #a, __LINE__)
+static void near(double a, double b, double eps, const char *what, int line)
+{
+    if (!(fabs(a - b) <= eps))
+        fail_msg("line %d: %s = %.17g, expected %.17g (+- %g)", line, what, a, b, eps);
+}
+
+static int handler(void *user, const char *section, const char *name,
+                   const char *value)
+{
+    return nl_quad_robot_set((nl_quad_robot *)user, section, name, value) ==
+           NL_QUAD_OK;
+}
+
+static void load(nl_quad_robot *r)
+{
+    const char *s = NULL, *k = NULL;
+    int line;
+    assert_int_equal(nl_quad_robot_init(r), NL_QUAD_OK);
+    line = ini_parse(robot_ini_path, handler, r);
+    if (line != 0)
+        fail_msg("%s: inih stopped at line %d", robot_ini_path, line);
+    if (nl_quad_robot_check(r, &s, &k) != NL_QUAD_OK)
+        fail_msg("robot.ini check failed at [%s] %s", s ? s : "?", k ? k : "?");
+}
+
+static void test_robot_ini_loads(void **state)
+{
+    nl_quad_robot r;
+    (void)state;
+    load(&r);
+    assert_string_equal(r.name, "needsbot-mini");
+    assert_true(r.upper_m > 0.0 && r.lower_m > 0.0);
+    assert_int_equal(r.channel[0], 0);
+    assert_int_equal(r.channel[11], 11);
+    assert_true(r.lower_rad[2] < r.rest_rad[2] && r.rest_rad[2] <= r.upper_rad[2]);
+}
+
+static void test_robot_set_errors(void **state)
+{
+    nl_quad_robot r;
+    (void)state;
+    nl_quad_robot_init(&r);
+    assert_int_equal(nl_quad_robot_set(&r, "bodyy", "length_m", "0.2"), NL_QUAD_ESECTION);
+    assert_int_equal(nl_quad_robot_set(&r, "body", "lenght_m", "0.2"), NL_QUAD_EKEY);
+    assert_int_equal(nl_quad_robot_set(&r, "body", "length_m", "0.2x"), NL_QUAD_EVALUE);
+    assert_int_equal(nl_quad_robot_set(&r, "body", "length_m", "-1"), NL_QUAD_EVALUE);
+    assert_int_equal(nl_quad_robot_set(&r, "body", "length_m", " 0.2 "), NL_QUAD_OK);
+    assert_double_equal(r.body_length_m, 0.2, 0.0);
+    assert_int_equal(nl_quad_robot_set(&r, "joint.fl_elbow", "channel", "0"), NL_QUAD_ESECTION);
+    assert_int_equal(nl_quad_robot_set(&r, "joint.fl_hip", "chanel", "0"), NL_QUAD_EKEY);
+    assert_int_equal(nl_quad_robot_set(&r, "joint.fl_hip", "channel", "16"), NL_QUAD_EVALUE);
+    assert_int_equal(nl_quad_robot_set(&r, "joint.fl_hip", "channel", "1.5"), NL_QUAD_EVALUE);
+    assert_int_equal(nl_quad_robot_set(&r, "robot", "name",
+                                       "a name far too long for the thirty-two bytes"),
+                     NL_QUAD_EVALUE);
+    assert_int_equal(nl_quad_robot_set(NULL, "body", "length_m", "1"), NL_QUAD_EINVAL);
+}
+
+static void test_robot_check_names_problem(void **state)
+{
+    nl_quad_robot r;
+    const char *s, *k;
+    (void)state;
+    /* missing key */
+    load(&r);
+    r.lower_rad[5] = NAN;
+    assert_int_equal(nl_quad_robot_check(&r, &s, &k), NL_QUAD_EMISSING);
+    assert_string_equal(s, "joint.fr_knee");
+    assert_string_equal(k, "lower_rad");
+    load(&r);
+    r.foot_friction = NAN;
+    assert_int_equal(nl_quad_robot_check(&r, &s, &k), NL_QUAD_EMISSING);
+    assert_string_equal(s, "leg");
+    assert_string_equal(k, "foot_friction");
+    /* limits reversed */
+    load(&r);
+    r.lower_rad[7] = 1.0;
+    r.upper_rad[7] = -1.0;
+    assert_int_equal(nl_quad_robot_check(&r, &s, &k), NL_QUAD_ELIMITS);
+    assert_string_equal(s, "joint.rl_hip");
+    /* rest outside */
+    load(&r);
+    r.rest_rad[0] = 5.0;
+    assert_int_equal(nl_quad_robot_check(&r, &s, &k), NL_QUAD_EREST);
+    assert_string_equal(s, "joint.fl_abd");
+    assert_string_equal(k, "rest_rad");
+    /* channel twice */
+    load(&r);
+    r.channel[11] = 0;
+    assert_int_equal(nl_quad_robot_check(&r, &s, &k), NL_QUAD_ECHANNEL);
+    assert_string_equal(s, "joint.rr_knee");
+    assert_non_null(strstr(nl_quad_strerror(NL_QUAD_ECHANNEL), "channel"));
+}
+
+static void test_fk_ik_round_trip(void **state)
+{
+    nl_quad_robot r;
+    uint32_t leg, i;
+    (void)state;
+    load(&r);
+    for (leg = 0; leg < NL_QUAD_LEGS; leg++) {
+        for (i = 0; i < 50; i++) {
+            /* a deterministic sweep over the working range, knee bent */
+            double q[3] = {-0.4 + 0.016 * i, -0.6 + 0.03 * i, -0.2 - 0.035 * i};
+            double p[3], q2[3], p2[3];
+            assert_int_equal(nl_quad_foot_position(&r, leg, q, p), NL_QUAD_OK);
+            assert_int_equal(nl_quad_leg_ik(&r, leg, p, q2), NL_QUAD_OK);
+            assert_double_equal(q2[0], q[0], 1e-9);
+            assert_double_equal(q2[1], q[1], 1e-9);
+            assert_double_equal(q2[2], q[2], 1e-9);
+            nl_quad_foot_position(&r, leg, q2, p2);
+            assert_double_equal(p2[2], p[2], 1e-12);
+        }
+    }
+    {
+        double far[3] = {0.0, 0.0, -1.0}, q[3];
+        assert_int_equal(nl_quad_leg_ik(&r, 0, far, q), NL_QUAD_EREACH);
+    }
+}
+
+static void test_foot_sides_and_height(void **state)
+{
+    nl_quad_robot r;
+    double p[3];
+    double h = 0.0;
+    (void)state;
+    load(&r);
+    nl_quad_foot_position(&r, 0, r.rest_rad, p); /* fl: front, left */
+    assert_true(p[0] > 0.0 && p[1] > 0.0);
+    nl_quad_foot_position(&r, 3, r.rest_rad + 9, p); /* rr: rear, right */
+    assert_true(p[0] < 0.0 && p[1] < 0.0);
+    /* rest pose: in the leg plane the foot is d = u cos(hip) + l cos(hip +
+     * knee) below the hip pitch axis; abduction a tilts that plane: depth
+     * d cos(a) - offset sin(|a|) below the abduction axis (same on all legs,
+     * the rest pose is symmetric) */
+    {
+        double a = r.rest_rad[0];
+        double d = r.upper_m * cos(r.rest_rad[1]) +
+                   r.lower_m * cos(r.rest_rad[1] + r.rest_rad[2]);
+        h = d * cos(a) - r.abd_offset_m * sin(fabs(a)) - r.hip_z_m + r.foot_radius_m;
+    }
+    assert_double_equal(nl_quad_stand_height(&r), h, 1e-12);
+    {
+        double t[12];
+        memcpy(t, r.rest_rad, sizeof t);
+        t[2] = -2.0; /* fold one knee: the three deepest feet still stand */
+        assert_double_equal(nl_quad_height_estimate(&r, t), h, 1e-12);
+        t[5] = -2.0;
+        assert_true(nl_quad_height_estimate(&r, t) < h);
+    }
+}
+
+static void test_sense_x(void **state)
+{
+    nl_quad_robot r;
+    nl_quad_sense_cfg c;
+    nl_quad_obs o;
+    double x[2];
+    uint64_t key;
+    (void)state;
+    load(&r);
+    nl_quad_sense_default(&c, NL_QUAD_SET_LEG);
+    memset(&o, 0, sizeof o);
+    memcpy(o.targets, r.rest_rad, sizeof o.targets);
+    assert_int_equal(nl_quad_sense(&r, &c, &o, x, &key), NL_QUAD_OK);
+    assert_double_equal(x[0], 1.0, 1e-12);
+    assert_double_equal(x[1], 0.0, 0.0);
+    o.roll = 0.5 * c.tilt_limit_rad;
+    o.progress_m = 0.5;
+    nl_quad_sense(&r, &c, &o, x, &key);
+    assert_double_equal(x[0], 0.5, 1e-9);
+    assert_double_equal(x[1], 0.75, 1e-12);
+    o.roll = 2.0;
+    o.progress_m = 3.0;
+    nl_quad_sense(&r, &c, &o, x, &key);
+    assert_double_equal(x[0], 0.0, 0.0);
+    assert_double_equal(x[1], 1.5, 0.0);
+    o.progress_m = -0.2;
+    nl_quad_sense(&r, &c, &o, x, NULL);
+    assert_double_equal(x[1], 0.0, 0.0);
+    /* crouch: all knees folded -> height at or below the fall line */
+    o.roll = 0.0;
+    {
+        uint32_t l;
+        for (l = 0; l < 4; l++) {
+            o.targets[3 * l + 1] = 1.4;
+            o.targets[3 * l + 2] = -2.0;
+        }
+    }
+    nl_quad_sense(&r, &c, &o, x, NULL);
+    assert_true(x[0] < 0.5);
+}
+
+static void test_sense_key(void **state)
+{
+    nl_quad_robot r;
+    nl_quad_sense_cfg c;
+    nl_quad_obs o;
+    uint64_t k0, k1, k2, k3;
+    (void)state;
+    load(&r);
+    nl_quad_sense_default(&c, NL_QUAD_SET_LEG);
+    /* roll 3 x pitch 3 x (foot x 4 x lifted 2)^4 */
+    assert_int_equal(nl_quad_key_count(&c), 9u * 4096u);
+    memset(&o, 0, sizeof o);
+    memcpy(o.targets, r.rest_rad, sizeof o.targets);
+    nl_quad_sense(&r, &c, &o, NULL, &k0);
+    o.roll = 0.05; /* same centre bin */
+    nl_quad_sense(&r, &c, &o, NULL, &k1);
+    assert_true(k0 == k1);
+    o.roll = 0.25;
+    nl_quad_sense(&r, &c, &o, NULL, &k2);
+    assert_true(k2 != k0);
+    o.roll = 0.0;
+    o.progress_m = 0.7; /* progress_bins 1: ignored */
+    nl_quad_sense(&r, &c, &o, NULL, &k3);
+    assert_true(k3 == k0);
+    c.progress_bins = 4;
+    nl_quad_sense(&r, &c, &o, NULL, &k3);
+    assert_true(k3 != k0);
+    assert_true(k3 < nl_quad_key_count(&c));
+    c.roll_bins = 0;
+    assert_int_equal(nl_quad_sense(&r, &c, &o, NULL, &k3), NL_QUAD_EINVAL);
+    assert_int_equal(nl_quad_key_count(&c), 0);
+}
+
+static void test_paper_set(void **state)
+{
+    nl_quad_robot r;
+    nl_quad_primset p;
+    double out[12];
+    uint32_t hold = 0, j, pow3 = 1;
+    (void)state;
+    load(&r);
+    nl_quad_primset_default(&p, NL_QUAD_SET_PAPER);
+    assert_int_equal(nl_quad_primset_count(&p), 531441u);
+    for (j = 0; j < 12; j++) {
+        hold += pow3; /* digit 1 everywhere */
+        pow3 *= 3u;
+    }
+    assert_int_equal(nl_quad_primset_apply(&r, &p, hold, r.rest_rad, out), NL_QUAD_OK);
+    assert_memory_equal(out, r.rest_rad, sizeof out);
+    /* prim 0: every joint -d; prim with only digit 0 = 2: joint 0 +d */
+    nl_quad_primset_apply(&r, &p, 0, r.rest_rad, out);
+    for (j = 0; j < 12; j++)
+        assert_double_equal(out[j], fmax(r.rest_rad[j] - p.step_rad, r.lower_rad[j]), 1e-12);
+    nl_quad_primset_apply(&r, &p, hold + 1, r.rest_rad, out);
+    assert_double_equal(out[0], r.rest_rad[0] + p.step_rad, 1e-12);
+    assert_double_equal(out[1], r.rest_rad[1], 0.0);
+    /* knee rest is -1.0, upper limit 0.0: +d repeatedly clamps there */
+    {
+        double t[12];
+        int i;
+        memcpy(t, r.rest_rad, sizeof t);
+        for (i = 0; i < 30; i++)
+            nl_quad_primset_apply(&r, &p, 531440u, t, t); /* all +d */
+        for (j = 0; j < 12; j++)
+            assert_double_equal(t[j], r.upper_rad[j], 0.0);
+    }
+    assert_int_equal(nl_quad_primset_apply(&r, &p, 531441u, r.rest_rad, out), NL_QUAD_EINVAL);
+}
+
+static void foot(const nl_quad_robot *r, const double *t, uint32_t leg, double p[3])
+{
+    nl_quad_foot_position(r, leg, t + 3 * leg, p);
+}
+
+static void test_leg_set(void **state)
+{
+    nl_quad_robot r;
+    nl_quad_primset p;
+    double out[12], t[12], p0[3], pf[3];
+    uint32_t l;
+    (void)state;
+    load(&r);
+    nl_quad_primset_default(&p, NL_QUAD_SET_LEG);
+    assert_int_equal(nl_quad_primset_count(&p), NL_QUAD_LEG_COUNT);
+    nl_quad_primset_apply(&r, &p, NL_QUAD_LEG_STEP_FL, r.rest_rad, out);
+    for (l = 0; l < 4; l++) {
+        foot(&r, r.rest_rad, l, p0);
+        foot(&r, out, l, pf);
+        if (l == 0) {
+            assert_double_equal(pf[0], p0[0] + p.stride_m / 2, 1e-9);
+            assert_double_equal(pf[2], p0[2] + p.lift_m, 1e-9);
+        } else {
+            assert_double_equal(pf[0], p0[0] - p.push_m, 1e-9);
+            assert_double_equal(pf[2], p0[2], 1e-9);
+        }
+        assert_double_equal(pf[1], p0[1], 1e-9);
+    }
+    /* pushes stop at the back end of the stride */
+    memcpy(t, r.rest_rad, sizeof t);
+    for (l = 0; l < 10; l++)
+        nl_quad_primset_apply(&r, &p, NL_QUAD_LEG_STEP_FL, t, t);
+    foot(&r, r.rest_rad, 3, p0);
+    foot(&r, t, 3, pf);
+    assert_double_equal(pf[0], p0[0] - p.stride_m / 2, 1e-9);
+    /* a trot step lifts the diagonal pair */
+    nl_quad_primset_apply(&r, &p, NL_QUAD_LEG_STEP_FR_RL, r.rest_rad, out);
+    foot(&r, out, 1, pf);
+    foot(&r, r.rest_rad, 1, p0);
+    assert_true(pf[2] > p0[2] + 0.5 * p.lift_m);
+    foot(&r, out, 0, pf);
+    foot(&r, r.rest_rad, 0, p0);
+    assert_double_equal(pf[2], p0[2], 1e-9);
+    /* stand returns to rest; hold keeps */
+    nl_quad_primset_apply(&r, &p, NL_QUAD_LEG_STAND, t, out);
+    assert_memory_equal(out, r.rest_rad, sizeof out);
+    nl_quad_primset_apply(&r, &p, NL_QUAD_LEG_HOLD, t, out);
+    assert_memory_equal(out, t, sizeof out);
+    /* always within the limits */
+    for (l = 0; l < 12; l++)
+        assert_true(out[l] >= r.lower_rad[l] && out[l] <= r.upper_rad[l]);
+    assert_int_equal(nl_quad_primset_apply(&r, &p, NL_QUAD_LEG_COUNT, t, out), NL_QUAD_EINVAL);
+}
+
+static void test_task_keys(void **state)
+{
+    nl_quad_sense_cfg c;
+    nl_quad_primset p;
+    (void)state;
+    nl_quad_sense_default(&c, NL_QUAD_SET_LEG);
+    nl_quad_primset_default(&p, NL_QUAD_SET_LEG);
+    assert_int_equal(p.ticks, 4u);
+    assert_int_equal(nl_quad_task_set(&c, &p, "sense", "roll_bins", "5"), NL_QUAD_OK);
+    assert_int_equal(c.roll_bins, 5u);
+    assert_int_equal(nl_quad_task_set(&c, &p, "primitives", "stride_m", "0.05"), NL_QUAD_OK);
+    assert_double_equal(p.stride_m, 0.05, 0.0);
+    assert_int_equal(nl_quad_task_set(&c, &p, "sense", "roll_binz", "5"), NL_QUAD_EKEY);
+    assert_int_equal(nl_quad_task_set(&c, &p, "senses", "roll_bins", "5"), NL_QUAD_ESECTION);
+    assert_int_equal(nl_quad_task_set(&c, &p, "sense", "roll_bins", "-1"), NL_QUAD_EVALUE);
+    assert_int_equal(nl_quad_task_set(NULL, &p, "sense", "roll_bins", "5"), NL_QUAD_ESECTION);
+    assert_double_equal(nl_quad_ql_reward(0.01, 0), 0.9, 1e-12);
+    assert_double_equal(nl_quad_ql_reward(0.0, 1), -200.1, 1e-12);
+}
+
+int main(int argc, char **argv)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_robot_ini_loads),
+        cmocka_unit_test(test_robot_set_errors),
+        cmocka_unit_test(test_robot_check_names_problem),
+        cmocka_unit_test(test_fk_ik_round_trip),
+        cmocka_unit_test(test_foot_sides_and_height),
+        cmocka_unit_test(test_sense_x),
+        cmocka_unit_test(test_sense_key),
+        cmocka_unit_test(test_paper_set),
+        cmocka_unit_test(test_leg_set),
+        cmocka_unit_test(test_task_keys),
+    };
+    if (argc > 1)
+        robot_ini_path = argv[1];
+    return cmocka_run_group_tests_name("nl_quad", tests, NULL, NULL);
+}

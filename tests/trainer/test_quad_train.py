@@ -1,0 +1,124 @@
+"""trainer quadruped / evaluate / compare quadruped: short smoke runs per
+learner and primitive set, resume, evaluation of a saved policy."""
+import csv
+import json
+
+import pytest
+
+from trainer import quadruped as tq
+from trainer.__main__ import main as trainer_main
+
+
+def _rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.parametrize("algo", ["nl", "ql"])
+@pytest.mark.parametrize("prims", ["leg", "paper"])
+def test_training_smoke(tmp_path, algo, prims):
+    out = tmp_path / f"{algo}-{prims}"
+    rc = trainer_main(["quadruped", "--algo", algo, "--primitives", prims, "--episodes", "3",
+                       "--max-actions", "40", "--seed", "1", "--out", str(out),
+                       "--no-progress", "--no-plot"])
+    assert rc == 0
+    rows = _rows(out / "episodes.csv")
+    assert len(rows) == 3
+    assert set(tq.COLUMNS) == set(rows[0])
+    for r in rows:
+        assert 1 <= int(r["actions"]) <= 40
+        assert abs(float(r["basic_share"]) + float(r["growth_share"]) - 1) < 1e-9
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["primitive_set"] == prims and summary["complete"]
+    assert summary["primitive_count"] == (8 if prims == "leg" else 3 ** 12)
+    assert summary["results"]["episodes"] == 3
+    assert (out / "policy.nlp").stat().st_size > 0
+    ini = (out / "policy.ini").read_text()
+    assert "[sense]" in ini and "[primitives]" in ini
+
+
+def test_same_seed_same_bytes(tmp_path):
+    args = ["quadruped", "--episodes", "2", "--max-actions", "30", "--seed", "4",
+            "--no-progress", "--no-plot"]
+    trainer_main(args + ["--out", str(tmp_path / "a")])
+    trainer_main(args + ["--out", str(tmp_path / "b")])
+    assert (tmp_path / "a" / "episodes.csv").read_bytes() == \
+        (tmp_path / "b" / "episodes.csv").read_bytes()
+
+
+def test_interrupt_and_resume(tmp_path):
+    out = tmp_path / "run"
+    s = tq.default_settings(episodes=4, max_actions=30, seed=2)
+    calls = {"n": 0}
+
+    def stop():  # "Ctrl-C" in the middle of episode 2
+        calls["n"] += 1
+        return calls["n"] > 45
+
+    summary = tq.train(s, out, progress=False, plot=False, stop_flag=stop)
+    assert not summary["complete"]
+    rows = _rows(out / "episodes.csv")
+    assert rows[-1]["interrupted"] == "1" and len(rows) < 4
+    rc = trainer_main(["quadruped", "--resume", str(out), "--no-progress", "--no-plot"])
+    assert rc == 0
+    rows = _rows(out / "episodes.csv")
+    assert [int(r["episode"]) for r in rows] == list(range(4))
+    assert json.loads((out / "summary.json").read_text())["complete"]
+
+
+def test_bad_option_named(capsys):
+    with pytest.raises(SystemExit) as e:
+        trainer_main(["quadruped", "--roll-bins", "0", "--out", "x"])
+    assert e.value.code == 2
+    assert "roll_bins" in capsys.readouterr().err
+
+
+def test_evaluate_saved_policy(tmp_path):
+    out = tmp_path / "run"
+    assert trainer_main(["quadruped", "--episodes", "3", "--max-actions", "60", "--seed", "0",
+                         "--out", str(out), "--no-progress", "--no-plot"]) == 0
+    rc = trainer_main(["evaluate", str(out / "policy.nlp"), "--episodes", "2",
+                       "--max-actions", "60", "--gif-frames", "5", "--no-progress"])
+    assert rc == 0
+    ev = json.loads((out / "eval" / "evaluation.json").read_text())
+    assert ev["episodes"] == 2 and len(ev["per_episode"]) == 2
+    for key in ("speed_m_s", "drift_mm_per_175mm", "roll_amp_deg", "pitch_amp_deg", "gait_hz"):
+        assert key in ev
+    assert ev["falls"] == sum(p["fell"] for p in ev["per_episode"])
+    assert (out / "eval" / "trajectory.png").stat().st_size > 1000
+    assert (out / "eval" / "gait.gif").stat().st_size > 1000
+
+
+def test_evaluate_corrupt_policy(tmp_path, capsys):
+    out = tmp_path / "run"
+    trainer_main(["quadruped", "--episodes", "1", "--max-actions", "10", "--out", str(out),
+                  "--no-progress", "--no-plot"])
+    data = bytearray((out / "policy.nlp").read_bytes())
+    data[-5] ^= 0xFF
+    (out / "policy.nlp").write_bytes(bytes(data))
+    rc = trainer_main(["evaluate", str(out / "policy.nlp"), "--episodes", "1", "--no-progress"])
+    assert rc == 1
+    assert "policy" in capsys.readouterr().err
+
+
+def test_compare_smoke(tmp_path):
+    out = tmp_path / "cmp"
+    rc = trainer_main(["compare", "quadruped", "--seeds", "2", "--jobs", "1", "--episodes", "2",
+                       "--max-actions", "25", "--eval-episodes", "1", "--out", str(out),
+                       "--no-progress"])
+    assert rc == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["learners"]) == {"nl", "ql"}
+    assert summary["seeds_done"] == 2
+    assert len(summary["learners"]["nl"]["falls_per_seed"]) == 2
+    assert summary["trot"]["episodes"] == 1
+    for f in ("fig8a_actions.png", "fig8b_distance.png", "fig8c_falls.png", "report.md",
+              "gait.gif"):
+        assert (out / f).stat().st_size > 100, f
+    assert "open-loop trot" in (out / "report.md").read_text()
+    # the same command again reuses the finished runs
+    mtime = (out / "runs" / "nl-seed0" / "policy.nlp").stat().st_mtime_ns
+    assert trainer_main(["compare", "quadruped", "--seeds", "2", "--jobs", "1", "--episodes",
+                         "2", "--max-actions", "25", "--eval-episodes", "1", "--out", str(out),
+                         "--no-progress", "--no-gif"]) == 0
+    assert (out / "runs" / "nl-seed0" / "policy.nlp").stat().st_mtime_ns == mtime

@@ -1,0 +1,417 @@
+"""``python -m trainer compare quadruped``: needs learning vs Q-learning on the
+PyBullet quadruped over many seeds (paper section 4.1, Figure 8), with a
+hand-made open-loop trot as the reference.
+
+    python -m trainer compare quadruped --seeds 20 --jobs 2 --out docs/results/quadruped
+
+Seed i of both learners uses run seed ``seed_base + i``.  Every run trains
+``--episodes`` (200) episodes into ``OUT/runs/ALGO-seedS/`` (episodes.csv,
+summary.json, policy.nlp, policy.ini), then its policy is evaluated greedily
+for ``--eval-episodes`` episodes (speed, drift, falls).  A run whose
+directory already holds a complete summary is not run again, so an
+interrupted comparison continues where it stopped with the same command.
+
+Writes ``OUT/summary.json`` (per learner: successes, first success, mean
+actions of successes, falls, final distance, each per seed and as a mean
+with a 95% t-interval across seeds; the greedy evaluation; the trot
+reference), ``OUT/fig8a_actions.png`` (actions of successful episodes),
+``OUT/fig8b_distance.png`` (final distance per episode),
+``OUT/fig8c_falls.png`` (falls per episode), each a mean over seeds with a
+95% band, ``OUT/report.md``, and ``OUT/gait.gif`` + ``OUT/trajectory.png``
+of the best learnt gait (the needs-learning seed fastest without a fall).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing as mp
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from trainer import experiment as ex
+from trainer import quadruped as tq
+
+ALGOS = ("nl", "ql")
+NAMES = {"nl": "needs learning", "ql": "Q-learning", "trot": "open-loop trot (hand-made)"}
+COLORS = {"nl": "tab:blue", "ql": "tab:orange"}
+SMOOTH = 10  # episodes per moving-average window in the figures
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m trainer compare quadruped",
+        description="Needs learning vs Q-learning on the PyBullet quadruped over many seeds: "
+                    "Figure 8 plots with 95% bands, summary.json, report.md, the best gait's "
+                    "GIF, and an open-loop trot as the reference.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--seeds", type=int, default=20, help="seeds per learner")
+    p.add_argument("--seed-base", type=int, default=0, help="first run seed")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes")
+    p.add_argument("--algos", type=ex.csv_list(str, name="learners"), default=list(ALGOS),
+                   help="learners to run, comma-separated (nl, ql)")
+    p.add_argument("--eval-episodes", type=int, default=5,
+                   help="greedy evaluation episodes per trained policy")
+    p.add_argument("--out", type=str, required=True, help="output directory")
+    p.add_argument("--title", type=str, default="Quadruped: needs learning vs Q-learning",
+                   help="title of the figures and the report")
+    p.add_argument("--no-gif", dest="gif", action="store_false", help="skip the best gait's GIF")
+    p.add_argument("--no-progress", dest="progress", action="store_false",
+                   help="hide the progress bar")
+    tq.add_parameter_options(p)
+    p.set_defaults(algo="nl", seed=0)
+    return p
+
+
+def _settings(ns, algo: str, seed: int) -> Dict[str, Any]:
+    s = tq.settings_from_args(ns)
+    s["algo"], s["seed"] = algo, seed
+    return s
+
+
+def _job(item) -> Dict[str, Any]:
+    """One training run + its greedy evaluation (in a worker process)."""
+    s, run_dir, eval_episodes = item
+    from trainer.evaluate import evaluate
+
+    run_dir = Path(run_dir)
+    done = run_dir / "summary.json"
+    summary = None
+    if done.exists():
+        try:
+            summary = json.loads(done.read_text())
+            if not summary.get("complete") or summary.get("settings") != json.loads(
+                    json.dumps(s)):
+                summary = None
+        except (ValueError, OSError):
+            summary = None
+    if summary is None:
+        summary = tq.train(s, run_dir, progress=False, plot=False)
+    ev_path = run_dir / "eval" / "evaluation.json"
+    ev = None
+    if ev_path.exists():
+        ev = json.loads(ev_path.read_text())
+        if ev.get("episodes") != eval_episodes:
+            ev = None
+    if ev is None and eval_episodes > 0:
+        ev = evaluate(run_dir / "policy.nlp", episodes=eval_episodes, out=run_dir / "eval",
+                      gif=False, plot=False, progress=False)
+    rows = tq._read_rows(run_dir / "episodes.csv")
+    return {"algo": s["algo"], "seed": s["seed"], "summary": summary, "eval": ev,
+            "rows": rows, "dir": str(run_dir)}
+
+
+def run_all(items, workers: int, show_progress: bool) -> List[Dict[str, Any]]:
+    bar = ex.progress(len(items), "compare quadruped", enabled=show_progress, unit="run")
+    out = []
+    if workers <= 1:
+        for it in items:
+            out.append(_job(it))
+            bar.update(1)
+    else:
+        ctx = mp.get_context("spawn")
+        with ctx.Pool(workers) as pool:
+            for r in pool.imap_unordered(_job, items):
+                out.append(r)
+                bar.update(1)
+    bar.close()
+    out.sort(key=lambda r: (r["algo"], r["seed"]))
+    return out
+
+
+# ---- the reference -----------------------------------------------------------------
+
+def reference_trot(episodes: int, max_ticks: int, seed_base: int = 0) -> Dict[str, Any]:
+    """The hand-made open-loop trot run like an evaluation (50 Hz ticks)."""
+    from sim.quadruped.env import QuadrupedEnv
+    from sim.quadruped.gaits import Trot
+    from trainer.evaluate import _stat, episode_metrics
+
+    # Up to the learners' time budget (max_ticks control ticks).
+    env = QuadrupedEnv(action_ticks=1, max_actions=max_ticks)
+    trot = Trot(env.robot, freq_hz=3.0, stride_m=0.06, lift_m=0.025)
+    per = []
+    for e in range(episodes):
+        obs, info = env.reset(seed=seed_base + e)
+        rec = []
+        n = 0
+        while True:
+            obs, r, term, trunc, info = env.step(trot.targets(n * env.control_dt))
+            n += 1
+            rec.append((info["time"], info["x"], info["y"], info["z"], obs[0], obs[1],
+                        *obs[9:21]))
+            if term or trunc:
+                break
+        row = {"success": int(info["success"]), "fell": int(info["fell"]), "actions": n}
+        per.append(episode_metrics(np.array(rec), row))
+    env.close()
+    return {"gait": "trot 3.0 Hz, stride 0.06 m, lift 0.025 m", "episodes": episodes,
+            "falls": sum(p["fell"] for p in per), "successes": sum(p["success"] for p in per),
+            "time_to_goal_s": _stat(p["time_s"] for p in per if p["success"]),
+            "speed_m_s": _stat(p["speed_m_s"] for p in per),
+            "drift_mm_per_175mm": _stat(p["drift_mm_per_175mm"] for p in per),
+            "final_lateral_pct": _stat(p["final_lateral_pct"] for p in per),
+            "roll_amp_deg": _stat(p["roll_amp_deg"] for p in per),
+            "pitch_amp_deg": _stat(p["pitch_amp_deg"] for p in per),
+            "gait_hz": _stat(p["gait_hz"] for p in per)}
+
+
+# ---- summaries --------------------------------------------------------------------------
+
+def _matrix(runs, key, episodes, only_success=False):
+    m = np.full((len(runs), episodes), np.nan)
+    for i, r in enumerate(runs):
+        for j, row in enumerate(r["rows"][:episodes]):
+            if only_success and not row["success"]:
+                continue
+            m[i, j] = row[key]
+    return m
+
+
+def learner_summary(runs: List[Dict[str, Any]], episodes: int, ticks_s: float) -> Dict[str, Any]:
+    succ = _matrix(runs, "success", episodes)
+    fell = _matrix(runs, "fell", episodes)
+    dist = _matrix(runs, "final_distance_m", episodes)
+    acts = _matrix(runs, "actions", episodes, only_success=True)
+    first = [ex.first_success(np.nan_to_num(s)) for s in succ]
+    per_seed_actions = [float(np.nanmean(a)) if np.any(~np.isnan(a)) else None for a in acts]
+    tail = max(1, episodes // 10)
+    out = {
+        "seeds": [r["seed"] for r in runs],
+        "successes_per_seed": np.nansum(succ, axis=1).tolist(),
+        "successes": ex.mean_ci(np.nansum(succ, axis=1)),
+        "first_success_per_seed": first,
+        "first_success": ex.mean_ci([f for f in first if f is not None]),
+        "seeds_never_successful": sum(f is None for f in first),
+        "mean_actions_success_per_seed": per_seed_actions,
+        "mean_actions_success": ex.mean_ci([a for a in per_seed_actions if a is not None]),
+        "falls_per_seed": np.nansum(fell, axis=1).tolist(),
+        "falls": ex.mean_ci(np.nansum(fell, axis=1)),
+        "seeds_with_no_fall": int(np.sum(np.nansum(fell, axis=1) == 0)),
+        "mean_final_distance_m": ex.mean_ci(np.nanmean(dist, axis=1)),
+        "last_episodes_success_rate": ex.mean_ci(np.nanmean(succ[:, -tail:], axis=1)),
+        "last_episodes": tail,
+        "growth_share": ex.mean_ci([np.mean([row["growth_share"] for row in r["rows"]])
+                                    for r in runs]),
+    }
+    evs = [r["eval"] for r in runs if r.get("eval")]
+    if evs:
+        out["eval"] = {
+            "episodes_per_seed": evs[0]["episodes"],
+            "falls_per_seed": [e["falls"] for e in evs],
+            "seeds_with_eval_fall": sum(e["falls"] > 0 for e in evs),
+            "success_rate": ex.mean_ci([e["successes"] / e["episodes"] for e in evs]),
+            "speed_m_s": ex.mean_ci([e["speed_m_s"]["mean"] for e in evs]),
+            "speed_per_seed": [e["speed_m_s"]["mean"] for e in evs],
+            "drift_mm_per_175mm": ex.mean_ci([e["drift_mm_per_175mm"]["mean"] for e in evs
+                                              if e["drift_mm_per_175mm"].get("mean") is not None]),
+            "final_lateral_pct": ex.mean_ci([e["final_lateral_pct"]["mean"] for e in evs
+                                             if e["final_lateral_pct"].get("mean") is not None]),
+        }
+    return out
+
+
+def _band(mat: np.ndarray, width: int):
+    """Moving average over `width` episodes per seed, then the mean over
+    seeds and a 95% t band (NaN cells ignored)."""
+    seeds, n = mat.shape
+    sm = np.full_like(mat, np.nan)
+    for j in range(n):
+        lo = max(0, j - width + 1)
+        with np.errstate(all="ignore"):
+            sm[:, j] = np.nanmean(mat[:, lo:j + 1], axis=1)
+    mean = np.full(n, np.nan)
+    lo_b = np.full(n, np.nan)
+    hi_b = np.full(n, np.nan)
+    for j in range(n):
+        st = ex.mean_ci(v for v in sm[:, j] if not np.isnan(v))
+        if st["mean"] is not None:
+            mean[j] = st["mean"]
+            lo_b[j] = st["ci_low"] if st["ci_low"] is not None else st["mean"]
+            hi_b[j] = st["ci_high"] if st["ci_high"] is not None else st["mean"]
+    return mean, lo_b, hi_b
+
+
+def make_plots(out: Path, by_algo: Dict[str, List[Dict[str, Any]]], episodes: int, title: str,
+               trot: Optional[Dict[str, Any]], action_s: float) -> List[str]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    specs = (("fig8a_actions.png", "actions", True, "actions of successful episodes"),
+             ("fig8b_distance.png", "final_distance_m", False, "final distance (m)"),
+             ("fig8c_falls.png", "fell", False, "falls per episode (fraction of seeds)"))
+    for name, key, only_success, ylabel in specs:
+        fig, ax = plt.subplots(figsize=(7, 3.6))
+        for algo, runs in by_algo.items():
+            m = _matrix(runs, key, episodes, only_success)
+            mean, lo, hi = _band(m, SMOOTH)
+            ep = np.arange(episodes)
+            ax.plot(ep, mean, color=COLORS.get(algo), lw=1.2,
+                    label=f"{NAMES[algo]} ({len(runs)} seeds)")
+            ax.fill_between(ep, lo, hi, color=COLORS.get(algo), alpha=0.25, lw=0)
+        if key == "final_distance_m":
+            ax.axhline(tq.GOAL_M, color="grey", ls="--", lw=0.8, label="goal")
+        if key == "actions" and trot and trot["time_to_goal_s"].get("mean"):
+            # the trot's time to the goal in the learners' actions
+            ax.axhline(trot["time_to_goal_s"]["mean"] / action_s, color="green", ls=":", lw=1,
+                       label=f"open-loop trot (time to goal / {action_s:g} s)")
+        ax.set_xlabel("episode")
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{title}\n(moving average over {SMOOTH} episodes, 95% band over seeds)",
+                     fontsize=9)
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=100)
+        plt.close(fig)
+        files.append(name)
+    return files
+
+
+def _f(st, digits=3, scale=1.0):
+    return ex.fmt_ci(st, digits, scale) if st else "n/a"
+
+
+def report_md(summary: Dict[str, Any], files: List[str], command: str, title: str) -> str:
+    L = summary["learners"]
+    lines = [f"# {title}", "",
+             f"Command: `{command}`", "",
+             f"Seeds: {summary['seeds_done']} of {summary['seeds_requested']} requested per "
+             f"learner; {summary['episodes']} training episodes each, at most "
+             f"{summary['max_actions']} actions; primitive set `{summary['primitive_set']}`. "
+             f"Intervals are 95% Student-t intervals across seeds.", ""]
+    if summary["seeds_done"] < summary["seeds_requested"]:
+        lines += [f"**Incomplete:** only {summary['seeds_done']} seeds finished; run the same "
+                  f"command again to finish the rest (finished runs are kept).", ""]
+    rows = []
+    for algo, st in L.items():
+        rows.append([NAMES[algo], _f(st["successes"], 1), _f(st["first_success"], 1),
+                     f"{st['seeds_never_successful']}", _f(st["mean_actions_success"], 1),
+                     _f(st["falls"], 1), f"{st['seeds_with_no_fall']}",
+                     _f(st["mean_final_distance_m"], 3),
+                     _f(st["last_episodes_success_rate"], 2)])
+    lines += ["## Training (Figure 8)", "",
+              ex.md_table(["learner", "successes / run", "first success (episode)",
+                           "seeds never successful", "actions of successes",
+                           "falls / run", "seeds with no fall", "mean final distance (m)",
+                           f"success rate, last {list(L.values())[0]['last_episodes']} episodes"],
+                          rows), ""]
+    rows = []
+    for algo, st in L.items():
+        ev = st.get("eval")
+        if not ev:
+            continue
+        rows.append([NAMES[algo], _f(ev["speed_m_s"]), _f(ev["drift_mm_per_175mm"], 1),
+                     _f(ev["final_lateral_pct"], 1),
+                     f"{sum(ev['falls_per_seed'])} ({ev['seeds_with_eval_fall']} seeds)",
+                     _f(ev["success_rate"], 2)])
+    t = summary.get("trot")
+    if t:
+        rows.append([NAMES["trot"] + " (reference)", _f(t["speed_m_s"]),
+                     _f(t["drift_mm_per_175mm"], 1), _f(t["final_lateral_pct"], 1),
+                     f"{t['falls']}", f"{t['successes']}/{t['episodes']}"])
+    rows.append(["paper (needs learning, real robot)", "0.058", "25", "-", "0 (never fell)",
+                 "-"])
+    ev_n = next((st["eval"]["episodes_per_seed"] for st in L.values() if st.get("eval")), 0)
+    lines += ["## Greedy evaluation of the trained policies", "",
+              f"Each seed's final policy, exploration 0, {ev_n} episodes per seed; the speed "
+              f"is forward distance / episode time.", "",
+              ex.md_table(["", "speed (m/s)", "drift per 175 mm (mm)",
+                           "final lateral offset (% of distance)", "falls", "success rate"],
+                          rows), ""]
+    if summary.get("best"):
+        b = summary["best"]
+        lines += [f"Best learnt gait: needs learning seed {b['seed']}, "
+                  f"{b['speed_m_s']:.3f} m/s over {b['episodes']} greedy episodes, "
+                  f"{b['falls']} falls (`gait.gif`, `trajectory.png`).", ""]
+    lines += ["## Files", ""] + [f"- `{f}`" for f in files] + [""]
+    return "\n".join(lines)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    ns = parser.parse_args(argv)
+    bad = [a for a in ns.algos if a not in ALGOS]
+    if bad:
+        parser.error(f"--algos: unknown learner(s) {', '.join(bad)}; use nl, ql")
+    if ns.seeds < 1 or ns.jobs < 1:
+        parser.error("--seeds and --jobs must be >= 1")
+    try:
+        tq.validate_settings(_settings(ns, ns.algos[0], ns.seed_base))
+    except ValueError as e:
+        parser.error(str(e))
+    out = Path(ns.out)
+    out.mkdir(parents=True, exist_ok=True)
+    items = [(_settings(ns, a, ns.seed_base + i), str(out / "runs" / f"{a}-seed{ns.seed_base + i}"),
+              ns.eval_episodes) for i in range(ns.seeds) for a in ns.algos]
+    t0 = time.time()
+    interrupted = False
+    results: List[Dict[str, Any]] = []
+    try:
+        results = run_all(items, ns.jobs, ns.progress)
+    except KeyboardInterrupt:
+        interrupted = True
+        print("compare quadruped: interrupted; finished runs are kept, run the same command "
+              "again to continue", file=sys.stderr)
+        # collect whatever finished
+        for s, d, k in items:
+            p = Path(d) / "summary.json"
+            if p.exists() and json.loads(p.read_text()).get("complete"):
+                try:
+                    results.append(_job((s, d, k)))
+                except Exception:  # pragma: no cover - partial directory
+                    pass
+    by_algo = {a: [r for r in results if r["algo"] == a] for a in ns.algos}
+    by_algo = {a: v for a, v in by_algo.items() if v}
+    if not by_algo:
+        print("compare quadruped: no run finished", file=sys.stderr)
+        return 130
+    from sim.quadruped.robot import load_robot
+    from sim.quadruped.task import PrimitiveSet
+    ticks = PrimitiveSet(load_robot(), ns.primitives,
+                         tq.prim_overrides(_settings(ns, "nl", 0))).ticks
+    action_s = ticks / load_robot().control_hz
+    trot = reference_trot(ns.eval_episodes or 1, ns.max_actions * ticks, ns.seed_base)
+    summary: Dict[str, Any] = {
+        "task": "quadruped", "primitive_set": ns.primitives, "episodes": ns.episodes,
+        "max_actions": ns.max_actions, "seeds_requested": ns.seeds,
+        "seeds_done": min(len(v) for v in by_algo.values()),
+        "action_s": action_s,
+        "learners": {a: learner_summary(v, ns.episodes, action_s) for a, v in by_algo.items()},
+        "trot": trot,
+        "paper": {"speed_m_s": 0.058, "drift_mm_per_175mm": 25, "nl_falls": 0},
+        "wall_time_s": time.time() - t0,
+    }
+    files = ["summary.json", "report.md"]
+    files += make_plots(out, by_algo, ns.episodes, ns.title, trot, action_s)
+    nl_runs = [r for r in by_algo.get("nl", []) if r.get("eval")]
+    if nl_runs:
+        cands = [r for r in nl_runs if r["eval"]["falls"] == 0] or nl_runs
+        best = max(cands, key=lambda r: r["eval"]["speed_m_s"]["mean"] or 0.0)
+        summary["best"] = {"seed": best["seed"], "dir": best["dir"],
+                           "speed_m_s": best["eval"]["speed_m_s"]["mean"],
+                           "falls": best["eval"]["falls"], "episodes": best["eval"]["episodes"]}
+        if ns.gif:
+            from trainer.evaluate import evaluate
+            evaluate(Path(best["dir"]) / "policy.nlp", episodes=1, out=out, gif=True, plot=True,
+                     progress=False)
+            (out / "evaluation.json").rename(out / "best_gait_evaluation.json")
+            files += ["gait.gif", "trajectory.png", "best_gait_evaluation.json"]
+    files.append("runs/ALGO-seedS/ (episodes.csv, summary.json, policy.nlp, policy.ini, eval/)")
+    ex.write_json(out / "summary.json", summary)
+    command = "python -m trainer compare quadruped " + " ".join(shlex.quote(a) for a in argv)
+    ex.write_text(out / "report.md", report_md(summary, files, command, ns.title))
+    print(report_md(summary, files, command, ns.title))
+    return 130 if interrupted else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
