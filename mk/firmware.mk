@@ -93,7 +93,8 @@ test-firmware-asan: $(FW_BUILD)/asan/test_firmware
 	  $(FW_BUILD)/asan/test_firmware
 
 test-firmware-cross: $(FW_BUILD)/aarch64/test_firmware $(FW_BUILD)/armhf/test_firmware \
-                     $(FW_BUILD)/aarch64/needsbot $(FW_BUILD)/armhf/needsbot
+                     $(FW_BUILD)/aarch64/needsbot $(FW_BUILD)/armhf/needsbot \
+                     $(FW_BUILD)/host/needsbot test-firmware-unit
 	FW_TEST_QEMU=1 FW_TEST_TMP=$(FW_BUILD)/aarch64/tmp $(FW_aarch64_RUN) $(FW_BUILD)/aarch64/test_firmware
 	FW_TEST_QEMU=1 FW_TEST_TMP=$(FW_BUILD)/armhf/tmp $(FW_armhf_RUN) $(FW_BUILD)/armhf/test_firmware
 	bash tests/firmware/test_cross_binary.sh "$(FW_aarch64_RUN)" $(FW_BUILD)/aarch64/needsbot
@@ -113,7 +114,7 @@ test-firmware: test-firmware-unit test-firmware-asan test-firmware-cross test-fi
 
 # ---- bench ------------------------------------------------------------------------
 
-bench-firmware: $(FW_BUILD)/host/needsbot $(FW_BUILD)/host/test_firmware
+bench-firmware: $(FW_BUILD)/host/needsbot $(FW_BUILD)/host/test_firmware test-firmware-unit
 	bash tests/firmware/bench_firmware.sh $(FW_BUILD)/host/needsbot
 
 # ---- deployment ---------------------------------------------------------------------
