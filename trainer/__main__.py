@@ -7,7 +7,7 @@ typed arguments.
 import importlib
 import sys
 
-# command -> module; "compare" takes the task as its first argument.
+# command -> module; "compare" and "sweep" take the task as their first argument.
 COMMANDS = {
     "cartpole": "trainer.cartpole",
     "quadruped": "trainer.quadruped",
@@ -17,6 +17,11 @@ COMPARE = {
     "cartpole": "trainer.compare_cartpole",
     "quadruped": "trainer.compare_quadruped",
 }
+SWEEP = {
+    "cartpole": "trainer.sweep_cartpole",
+}
+# Commands whose first argument names the task.
+BY_TASK = {"compare": COMPARE, "sweep": SWEEP}
 
 USAGE = """usage: python -m trainer COMMAND [options]
 
@@ -26,6 +31,7 @@ commands:
   compare cartpole    needs learning vs Q-learning over many seeds, with plots
   compare quadruped   the same on the quadruped
   evaluate POLICY     run a quadruped policy greedily and measure its gait
+  sweep cartpole      run a sweep spec (TOML) of cart-pole configurations
 
 python -m trainer COMMAND --help shows a command's options."""
 
@@ -36,12 +42,13 @@ def main(argv=None) -> int:
         print(USAGE)
         return 0
     cmd, rest = argv[0], argv[1:]
-    if cmd == "compare":
-        if not rest or rest[0] not in COMPARE:
-            print("usage: python -m trainer compare {%s} [options]" % ",".join(COMPARE),
+    if cmd in BY_TASK:
+        tasks = BY_TASK[cmd]
+        if not rest or rest[0] not in tasks:
+            print("usage: python -m trainer %s {%s} [options]" % (cmd, ",".join(tasks)),
                   file=sys.stderr)
             return 2
-        module, rest = COMPARE[rest[0]], rest[1:]
+        module, rest = tasks[rest[0]], rest[1:]
     elif cmd in COMMANDS:
         module = COMMANDS[cmd]
     else:

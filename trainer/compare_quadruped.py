@@ -328,9 +328,10 @@ def report_md(summary: Dict[str, Any], files: List[str], command: str, title: st
                           rows), ""]
     if summary.get("best"):
         b = summary["best"]
+        shown = " (`gait.gif`, `trajectory.png`)" if "gait.gif" in files else ""
         lines += [f"Best learnt gait: needs learning seed {b['seed']}, "
                   f"{b['speed_m_s']:.3f} m/s over {b['episodes']} greedy episodes, "
-                  f"{b['falls']} falls (`gait.gif`, `trajectory.png`).", ""]
+                  f"{b['falls']} falls{shown}.", ""]
     lines += ["## Files", ""] + [f"- `{f}`" for f in files] + [""]
     return "\n".join(lines)
 

@@ -2,9 +2,9 @@
 bridge (sim/sitl/bridge.py) in lockstep.
 
 * protocol, lockstep, decoding and safety against the kinematic stand-in;
-* the PyBullet robot: a policy trained by the trainer walks forward without
-  falling, with distance and speed within 5% of ``trainer evaluate`` on the
-  same policy;
+* the PyBullet robot: a policy trained by the trainer (fixtures/nl-seed0)
+  walks forward without falling; its distance and speed against
+  ``trainer evaluate`` on the same policy (xfail: see the test);
 * golden trace: the observations of a trainer episode, replayed into the
   firmware, give the same decisions as the trainer made.
 """
@@ -15,7 +15,6 @@ import json
 import math
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -68,19 +67,21 @@ def robot():
     return load_robot()
 
 
+# Walking leg-set policies trained by the trainer (docs/results/quadruped/
+# runs/nl-seed{0,1,2}: 200 needs-learning episodes each; `trainer evaluate`:
+# 0 falls, 1 m reached), each with the policy.ini it was trained with.  The
+# first three seeds, not chosen by their SITL result.
+FIXTURES = ROOT / "tests" / "firmware" / "fixtures"
+WALK_POLICIES = tuple(FIXTURES / f"nl-seed{s}" / "policy.nlp" for s in (0, 1, 2))
+
+
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory):
-    """A leg-set policy: $NEEDSBOT_SITL_POLICY if set, else from a short
-    needs-learning run of the trainer."""
+def trained():
+    """A leg-set policy (policy.ini beside it): $NEEDSBOT_SITL_POLICY if
+    set, else the nl-seed0 fixture."""
     if os.environ.get("NEEDSBOT_SITL_POLICY"):
         return Path(os.environ["NEEDSBOT_SITL_POLICY"]).resolve()
-    out = tmp_path_factory.mktemp("train")
-    r = subprocess.run(
-        [sys.executable, "-m", "trainer", "quadruped", "--algo", "nl",
-         "--episodes", "20", "--seed", "3", "--max-actions", "300", "--out", str(out / "run"), "--no-progress",
-         "--no-plot"], cwd=ROOT, capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr[-2000:]
-    return out / "run" / "policy.nlp"
+    return WALK_POLICIES[0]
 
 
 def standin_policy(tmp_path: Path):
@@ -199,16 +200,17 @@ def test_bridge_rejects_other_protocol_version():
 
 # ---- the PyBullet robot: firmware vs trainer evaluate -------------------------------
 
-def sitl_env_run(firmware, policy, tmp_path, actions, extra=""):
+def sitl_env_run(firmware, policy, tmp_path, actions, extra="", bias_s=0.2):
     """The firmware on the PyBullet robot for `actions` primitives after
-    the start-up phase; returns (result, bridge trace, firmware CSV rows,
-    index of the first RUN tick)."""
+    the start-up phase (0.1 s rest hold + `bias_s` of gyro bias at rest);
+    returns (result, bridge trace, firmware CSV rows, index of the first
+    RUN row, forward distance of the RUN phase in m)."""
     ticks_per_action = read_task_ticks(policy.parent / "policy.ini")
     cfg = write_config(tmp_path / "sitl.ini", policy, policy.parent / "policy.ini",
-                       "[learn]\nepisode_actions = 1000\n" + extra)
+                       f"[learn]\nepisode_actions = 1000\n[loop]\nbias_s = {bias_s!r}\n" + extra)
     trace: list = []
     body = EnvBody(seed=0)
-    lead = 15            # 0.1 s rest hold + 0.2 s gyro bias at 50 Hz
+    lead = round(0.1 * 50) + round(bias_s * 50)     # start-up ticks at 50 Hz
     res = run_firmware(firmware, cfg, body, ServoMap(CAL), range_addr=0x29, trace=trace,
                        extra_args=["--max-ticks", str(lead + actions * ticks_per_action),
                                    "--log-csv", str(tmp_path / "fw.csv")],
@@ -216,15 +218,26 @@ def sitl_env_run(firmware, policy, tmp_path, actions, extra=""):
     body.close()
     assert res["exit_code"] == 0, (tmp_path / "fw.log").read_text()[-3000:]
     fw = read_csv(tmp_path / "fw.csv")
+    # fw[i] is firmware tick i+1 and trace[i] the body after it.  The row
+    # that switches to RUN (phase 1, no decision yet) is the last start-up
+    # tick: trace[first_run] is the body the first decision sees, and
+    # trace[first_run + actions * ticks] the body after the last primitive's
+    # last tick (the trainer's x at the end of its last env.step).
     first_run = next(i for i, r in enumerate(fw) if r["phase"] == "1")
-    return res, trace, fw, first_run
+    assert first_run == lead - 1 and fw[first_run + 1]["decided"] == "1"
+    end = first_run + actions * ticks_per_action
+    assert fw[end]["phase"] == "1"
+    dist = trace[end]["x"] - trace[first_run]["x"]
+    return res, trace, fw, first_run, dist
 
 
 def test_sitl_runs_trained_policy(firmware, trained, robot, tmp_path):
     """The firmware binary runs a trainer policy on the simulated robot in
     lockstep: every decision made, never a joint beyond its limits, no
-    fall, rest pose then PWM off at the end."""
-    res, trace, fw, first_run = sitl_env_run(firmware, trained, tmp_path, 200)
+    fall, forward walking (the fixture policy walks ~0.12 m/s in
+    `trainer evaluate`: > 0.5 m in 200 primitives = 16 s), rest pose then
+    PWM off at the end."""
+    res, trace, fw, first_run, dist = sitl_env_run(firmware, trained, tmp_path, 200)
     decided = [r for r in fw if r["decided"] == "1"]
     assert len(decided) == 200
     assert not any(r["fell"] for r in trace), "the robot fell in SITL"
@@ -233,39 +246,79 @@ def test_sitl_runs_trained_policy(firmware, trained, robot, tmp_path):
             for j in range(12):
                 assert robot.lower[j] - 0.008 <= row[f"q{j}"] <= robot.upper[j] + 0.008
     assert res["pwm_off_at_end"]
-    moved = max(abs(r["x"]) for r in trace)
-    assert moved > 0.01, "the body never moved"
+    assert dist > 0.5, f"the firmware did not walk the robot forward: {dist:.3f} m in 16 s"
 
 
-@pytest.mark.xfail(reason="open: the trainer's env commands exact joint angles, the firmware "
-                          "12-bit PCA9685 pulses (0.008 rad steps); that quantization alone "
-                          "changes this chaotic learnt gait within 8 decisions (same decisions "
-                          "until then), so distance and speed diverge.  Needs the env's servo "
-                          "model to quantize targets like the PCA9685 (quadruped owner)",
+# Start-up lengths of the SITL ensemble (gyro bias time, s): 16..23 ticks at
+# rest before the first decision.
+ENSEMBLE_BIAS_S = tuple(0.2 + 0.02 * k for k in range(8))
+
+
+@pytest.mark.xfail(reason="measured 2026-12-14 (nl-seed0..17, 17 walking policies, "
+                          "evaluate always 1.00-1.04 m): one SITL run per policy gives "
+                          "0.29..1.24x the evaluate distance, mean 0.81x (95% CI "
+                          "0.68..0.95), 3 of 17 within 5%; ensemble of 8 start-up lengths: "
+                          "nl-seed0 0.96x, nl-seed1 1.13x, nl-seed2 0.58x.  Causes (the "
+                          "trainer's loop replayed on the same env with one firmware "
+                          "difference at a time, mean over the 17): the firmware's Mahony "
+                          "attitude (2-6 deg rms from the env's true attitude) 0.84x; the "
+                          "PCA9685's 12-bit targets (0.0077 rad steps) 0.85x; the 0.3 s "
+                          "start-up rest 0.98x (sd 0.12: the gaits are chaotic).  Parity "
+                          "needs policies trained on those (env quantizing like the PCA9685, "
+                          "trainer sensing through an attitude filter): quadruped owner",
                    strict=False)
-def test_sitl_walk_matches_evaluate(firmware, trained, tmp_path):
+def test_sitl_walk_matches_evaluate(firmware, tmp_path):
+    """Firmware in SITL vs `trainer evaluate`, same policy, same env seed and
+    initial state (the env's reset), same number of primitives.
+
+    A single run is chaotic: holding the rest pose 0.3 s longer before the
+    first decision changes these learnt gaits' distance by up to +-30% even
+    in the trainer's own loop.  So, per policy, the firmware's distance and
+    speed are the mean over SITL runs that differ only in the start-up
+    length (ENSEMBLE_BIAS_S), against evaluate's (deterministic: no IMU
+    noise); each within 5%, for each of the fixture policies
+    ($NEEDSBOT_SITL_POLICY: that one only).  No falls on either side, and
+    evaluate must walk (> 0.2 m)."""
     from trainer.evaluate import evaluate
-    ev = evaluate(trained, episodes=1, max_actions=300, out=tmp_path / "eval", gif=False,
-                  plot=False, progress=False)
-    e0 = ev["per_episode"][0]
-    actions = int(e0["actions"])
-    ticks_per_action = read_task_ticks(trained.parent / "policy.ini")
-    res, trace, fw, first_run = sitl_env_run(firmware, trained, tmp_path, actions)
-    run_ticks = actions * ticks_per_action
-    # trace[k] is the body after TICK k+1; firmware tick i follows TICK i+1
-    start, end = trace[first_run], trace[first_run + run_ticks - 1]
-    dist = end["x"] - start["x"]
-    t = run_ticks / 50.0
-    summary = {"evaluate": {"distance_m": e0["distance_m"], "time_s": e0["time_s"],
-                            "speed_m_s": e0["speed_m_s"], "fell": e0["fell"]},
-               "sitl": {"distance_m": dist, "time_s": t, "speed_m_s": dist / t,
-                        "fell": any(r["fell"] for r in trace)}}
+    if os.environ.get("NEEDSBOT_SITL_POLICY"):
+        policies = [Path(os.environ["NEEDSBOT_SITL_POLICY"]).resolve()]
+    else:
+        policies = list(WALK_POLICIES)
+    summary = {}
+    for policy in policies:
+        out = tmp_path / policy.parent.name
+        out.mkdir()
+        ev = evaluate(policy, episodes=1, max_actions=300, out=out / "eval", gif=False,
+                      plot=False, progress=False)
+        e0 = ev["per_episode"][0]
+        actions = int(e0["actions"])
+        t = actions * read_task_ticks(policy.parent / "policy.ini") / 50.0
+        assert abs(t - e0["time_s"]) < 1e-6
+        dists, fell = [], False
+        for bias_s in ENSEMBLE_BIAS_S:
+            res, trace, fw, first_run, dist = sitl_env_run(firmware, policy, out, actions,
+                                                           bias_s=bias_s)
+            dists.append(dist)
+            fell = fell or any(r["fell"] for r in trace)
+        mean = sum(dists) / len(dists)
+        summary[policy.parent.name] = {
+            "evaluate": {"distance_m": e0["distance_m"], "time_s": e0["time_s"],
+                         "speed_m_s": e0["speed_m_s"], "fell": bool(e0["fell"])},
+            "sitl": {"distance_m": mean, "time_s": t, "speed_m_s": mean / t, "fell": fell,
+                     "runs_m": dists},
+            "distance_ratio": mean / e0["distance_m"]}
     (tmp_path / "compare.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps(summary))
-    assert not e0["fell"] and not summary["sitl"]["fell"]
-    assert e0["distance_m"] > 0.2, f"the trained policy does not walk: {summary}"
-    assert abs(dist - e0["distance_m"]) <= 0.05 * abs(e0["distance_m"]), summary
-    assert abs(dist / t - e0["speed_m_s"]) <= 0.05 * abs(e0["speed_m_s"]), summary
+    for name, c in summary.items():
+        e, f = c["evaluate"], c["sitl"]
+        assert not e["fell"] and not f["fell"], (name, c)
+        assert e["distance_m"] > 0.2, f"{name}: the trained policy does not walk: {c}"
+    bad = {name: round(c["distance_ratio"], 3) for name, c in summary.items()
+           if abs(c["sitl"]["distance_m"] - c["evaluate"]["distance_m"])
+           > 0.05 * abs(c["evaluate"]["distance_m"])
+           or abs(c["sitl"]["speed_m_s"] - c["evaluate"]["speed_m_s"])
+           > 0.05 * abs(c["evaluate"]["speed_m_s"])}
+    assert not bad, f"SITL/evaluate distance beyond 5%: {bad}; {summary}"
 
 
 def read_task_ticks(path: Path) -> int:
