@@ -114,7 +114,11 @@ test-firmware: test-firmware-unit test-firmware-asan test-firmware-cross test-fi
 
 # ---- bench ------------------------------------------------------------------------
 
-bench-firmware: $(FW_BUILD)/host/needsbot $(FW_BUILD)/host/test_firmware test-firmware-unit
+# The bench reuses the unit tests' fixture config (greedy.ini); make it
+# quietly when it is missing.
+bench-firmware: $(FW_BUILD)/host/needsbot $(FW_BUILD)/host/test_firmware
+	@test -f $(FW_BUILD)/host/tmp/greedy.ini || \
+	  $(MAKE) --no-print-directory test-firmware-unit > $(FW_BUILD)/bench-fixtures.log 2>&1
 	bash tests/firmware/bench_firmware.sh $(FW_BUILD)/host/needsbot
 
 # ---- deployment ---------------------------------------------------------------------
