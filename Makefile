@@ -58,7 +58,9 @@ pyenv: $(VENV)/.built
 
 include $(sort $(wildcard mk/*.mk))
 
-test: $(TEST_TARGETS)
+# `make test` sets up first (a no-op when every package is there), so the
+# README's command works on a fresh machine.
+test: setup $(TEST_TARGETS)
 	@echo "make test: all test groups passed ($(TEST_TARGETS))"
 
 bench: $(BENCH_TARGETS)
