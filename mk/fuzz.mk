@@ -54,7 +54,7 @@ test-fuzz: $(FUZZ_BUILD)/fuzz_policy
 	  > $(FUZZ_BUILD)/test-fuzz.log 2>&1 || \
 	  { tail -n 60 $(FUZZ_BUILD)/test-fuzz.log >&2; \
 	    echo "test-fuzz: crash; input saved in $(FUZZ_BUILD)/artifacts/" >&2; exit 1; }
-	@grep -E '^#[0-9]+ +DONE|^stat::number_of_executed_units|^stat::peak_rss_mb' \
+	@grep -E '^#[0-9]+[[:space:]]+DONE|^stat::number_of_executed_units|^stat::peak_rss_mb' \
 	  $(FUZZ_BUILD)/test-fuzz.log | sed 's/^/  /'
 	@echo "test-fuzz: $(FUZZ_TEST_TIME) s of fuzzing from $$(ls $(FUZZ_SEEDS) | wc -l) seeds, no crash (log: $(FUZZ_BUILD)/test-fuzz.log)"
 

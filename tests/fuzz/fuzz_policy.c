@@ -66,6 +66,8 @@ typedef struct src {
     size_t size, pos;
     unsigned chunk;   /* reads return at most chunk bytes (1..16): the
                          decoder must loop over short reads */
+    size_t fail_at;   /* a read reaching this offset fails with NL_EIO
+                         (SIZE_MAX: never) */
 } src;
 
 static long src_read(void *ctx, void *out, size_t n)
@@ -73,6 +75,11 @@ static long src_read(void *ctx, void *out, size_t n)
     src *s = (src *)ctx;
     size_t k = s->size - s->pos;
 
+    if (s->fail_at != SIZE_MAX && s->pos + n > s->fail_at) {
+        if (s->pos >= s->fail_at)
+            return NL_EIO;
+        n = s->fail_at - s->pos;   /* a short read up to the failure */
+    }
     if (k > n)
         k = n;
     if (k > s->chunk)
@@ -114,7 +121,8 @@ static uint64_t next_rand(uint64_t *s)
     return *s;
 }
 
-/* Uniform in [lo, hi). */
+/* Uniform in [lo, hi) (lo, hi small: callers scale the result, so a huge
+ * L gives at worst an infinite x, never inf * 0 = NaN). */
 static double rand_in(uint64_t *s, double lo, double hi)
 {
     return lo + (hi - lo) * ((double)(next_rand(s) >> 11) * 0x1p-53);
@@ -130,13 +138,14 @@ typedef struct decoded {
 } decoded;
 
 /* Probe, then decode data[0..size) into a block of exactly agent_size
- * bytes starting `misalign` bytes past a malloc'ed address.  Returns the
- * decoder's status (1 if the harness skipped an oversized agent); on NL_OK
- * *out holds the agent. */
+ * bytes starting `misalign` bytes past a malloc'ed address; reads fail
+ * from offset fail_at on (SIZE_MAX: never).  Returns the decoder's status
+ * (1 if the harness skipped an oversized agent); on NL_OK *out holds the
+ * agent. */
 static int decode_bytes(const uint8_t *data, size_t size, unsigned misalign,
-                        unsigned chunk, decoded *out)
+                        unsigned chunk, size_t fail_at, decoded *out)
 {
-    src s = { data, size, 0, chunk };
+    src s = { data, size, 0, chunk, fail_at };
     nl_policy_info info, info2;
     uint8_t small[64];
     uint8_t *mem;
@@ -213,7 +222,7 @@ static void check_reencode(const decoded *d)
 
     rc = nl_policy_encode(d->info.kind, d->agent, sink_write, &e1);
     CHECK(rc == NL_OK, "encode: %d", rc);
-    rc = decode_bytes(e1.data, e1.len, 3u, 16u, &d2);
+    rc = decode_bytes(e1.data, e1.len, 3u, 16u, SIZE_MAX, &d2);
     CHECK(rc == NL_OK, "re-decode of its own encoding: %d (%s)", rc,
           nl_strerror(rc));
     rc = nl_policy_encode(d2.info.kind, d2.agent, sink_write, &e2);
@@ -270,14 +279,14 @@ static void use_needs(nl_agent *a, uint64_t seed)
         uint64_t key;
         if (t == FUZZ_STEPS / 2) {
             for (n = 0; n < p->levels; n++)
-                x[n] = rand_in(&rs, -0.25 * p->L[n], 1.25 * p->L[n]);
+                x[n] = p->L[n] * rand_in(&rs, -0.25, 1.25);
             rc = nl_end_episode(a, pick_key_needs(a, 0, &rs), x,
                                 (int)(next_rand(&rs) & 1u));
             CHECK(rc == NL_OK || rc == NL_ESTATE, "end_episode: %d", rc);
             CHECK(nl_begin_episode(a) == NL_OK, "begin_episode");
         }
         for (n = 0; n < p->levels; n++)
-            x[n] = rand_in(&rs, -0.25 * p->L[n], 1.25 * p->L[n]);
+            x[n] = p->L[n] * rand_in(&rs, -0.25, 1.25);
         key = pick_key_needs(a, (uint32_t)(next_rand(&rs) % p->levels), &rs);
         prim = nl_act(a, key, x);
         if (prim == NL_ESTATE) {   /* saved between episodes */
@@ -288,7 +297,7 @@ static void use_needs(nl_agent *a, uint64_t seed)
               (int)prim, P);
     }
     for (n = 0; n < p->levels; n++)
-        x[n] = rand_in(&rs, -0.25 * p->L[n], 1.25 * p->L[n]);
+        x[n] = p->L[n] * rand_in(&rs, -0.25, 1.25);
     CHECK(nl_end_episode(a, 0, x, 1) == NL_OK, "final end_episode");
 }
 
@@ -334,15 +343,28 @@ static void use_ql(nl_ql *q, uint64_t seed)
 static void run_one(const uint8_t *data, size_t size, unsigned misalign,
                     unsigned chunk)
 {
-    decoded d;
+    decoded d, df;
+    uint32_t crc = nl_crc32(data, size);
+    int rc, rf;
 
-    if (decode_bytes(data, size, misalign, chunk, &d) != NL_OK)
+    rc = decode_bytes(data, size, misalign, chunk, SIZE_MAX, &d);
+    /* A read error at an offset the input picks: NL_EIO, or the same result
+     * as without it when the decoder was done before that offset. */
+    if (size > 0u) {
+        rf = decode_bytes(data, size, misalign, chunk, crc % size, &df);
+        CHECK(rf == NL_EIO || rf == rc,
+              "read error at %zu: %d, without it: %d", (size_t)(crc % size),
+              rf, rc);
+        if (rf == NL_OK)
+            free(df.mem);
+    }
+    if (rc != NL_OK)
         return;
     check_reencode(&d);
     if (d.info.kind == NL_KIND_NEEDS)
-        use_needs((nl_agent *)d.agent, nl_crc32(data, size));
+        use_needs((nl_agent *)d.agent, crc);
     else
-        use_ql((nl_ql *)d.agent, nl_crc32(data, size));
+        use_ql((nl_ql *)d.agent, crc);
     check_reencode(&d);
     free(d.mem);
 }
@@ -351,7 +373,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    src s = { data, size, 0, 16u };
+    src s = { data, size, 0, 16u, SIZE_MAX };
     nl_policy_info info;
     /* Misalignment 0..15 and read chunk 1..16 from the input's length:
      * fixed per input, so a crash reproduces from the saved file. */
