@@ -101,8 +101,8 @@ $(CORE_BUILD)/armhf/trace_core: tests/shared/trace_core.c $(NL_CORE_SRCS) $(NL_C
 test-core-symcheck: $(CORE_BUILD)/symcheck.ok
 	@mkdir -p $(CORE_BUILD)/selftest
 	@printf '#include <stdlib.h>\nvoid *nl_selftest(void);\nvoid *nl_selftest(void) { return malloc(1); }\n' | \
-	  $(CC) $(NL_CFLAGS) -x c -c - -o $(CORE_BUILD)/selftest/nl_selftest.o
-	@if ( $(call CORE_SYMCHECK,$(CORE_BUILD)/selftest/nl_selftest.o) ) 2>/dev/null; then \
+	  $(CC) $(NL_CFLAGS) -x c -c - -o $(CORE_BUILD)/selftest/malloc_probe.o
+	@if ( $(call CORE_SYMCHECK,$(CORE_BUILD)/selftest/malloc_probe.o) ) 2>/dev/null; then \
 	  echo "symbol check missed a malloc reference" >&2; exit 1; fi
 	@echo "symbol check self-test: a malloc reference is caught"
 
