@@ -189,7 +189,7 @@ void fw_config_default(fw_config *c)
     c->i2c_retries = 3;
     c->log_interval_s = 10.0;
     c->bias_s = 1.0;
-    c->attitude_kp = 2.0;
+    c->attitude_kp = NL_ATTITUDE_KP;
     c->tilt_limit_rad = 40.0 * DEG2RAD;
     c->after_stop = FW_AFTER_EXIT;
     c->level_rad = 10.0 * DEG2RAD;

@@ -357,7 +357,7 @@ int fw_open(fw_runtime *rt, const fw_config *cfg, int clock_mode,
         fprintf(rt->csv, "tick,t_s,phase,roll,pitch,rate_x,rate_y,rate_z,"
                 "progress_m,x0,x1,key,prim,decided,episode,period_us,cpu_us\n");
     }
-    fw_attitude_init(&rt->att, rt->cfg.attitude_kp, 0.0);
+    nl_attitude_init(&rt->att, rt->cfg.attitude_kp, 0.0);
     /* Learning continues with a capped exploration; otherwise greedy. */
     nl_set_exploration_cap(rt->agent, rt->cfg.learn ? rt->cfg.exploration_cap
                                                     : 0.0);
@@ -504,7 +504,7 @@ static int tick_bias(fw_runtime *rt)
             safe_stop(rt, FW_STOP_PWM, strerror(-rc));
             return 0;
         }
-        mpu_bias_reset(&rt->bias);
+        nl_imu_bias_reset(&rt->bias);
     }
     if (!rt->replay) {
         if ((rc = with_retries_read(rt, &rt->sample)) < 0) {
@@ -512,7 +512,7 @@ static int tick_bias(fw_runtime *rt)
             return 0;
         }
         if (rt->phase_ticks >= settle)
-            mpu_bias_add(&rt->bias, &rt->sample);
+            nl_imu_bias_add(&rt->bias, rt->sample.accel, rt->sample.gyro);
     }
     rt->phase_ticks++;
     if (rt->phase_ticks < settle + sample && !rt->replay)
@@ -520,14 +520,15 @@ static int tick_bias(fw_runtime *rt)
     if (!rt->replay) {
         if (sample == 0)
             ;
-        else if (mpu_bias_finish(&rt->imu, &rt->bias, 0.05, 0.5) == 0)
+        else if (mpu_bias_finish(&rt->imu, &rt->bias, NL_IMU_STILL_GYRO_STD,
+                                      NL_IMU_STILL_ACCEL_STD) == 0)
             fw_log(FW_LOG_INFO, "gyro bias measured: %.5f %.5f %.5f rad/s",
                    rt->imu.startup_bias[0], rt->imu.startup_bias[1],
                    rt->imu.startup_bias[2]);
         else
             fw_log(FW_LOG_WARN, "robot not still during the gyro bias "
                    "measurement; using the calibration file's bias only");
-        fw_attitude_init(&rt->att, rt->cfg.attitude_kp, 0.0);
+        nl_attitude_init(&rt->att, rt->cfg.attitude_kp, 0.0);
     }
     rt->phase = FW_PHASE_RUN;
     rt->phase_ticks = 0;
@@ -559,7 +560,7 @@ static int tick_run(fw_runtime *rt)
             safe_stop(rt, FW_STOP_IMU, d);
             return 0;
         }
-        fw_attitude_update(&rt->att, &rt->sample, dt);
+        nl_attitude_update(&rt->att, rt->sample.accel, rt->sample.gyro, dt);
         update_progress(rt);
     }
     rt->obs.roll = rt->att.roll;
@@ -675,7 +676,8 @@ static int tick_wait(fw_runtime *rt)
         rt->phase = FW_PHASE_DONE;
         return rt->stop;
     }
-    fw_attitude_update(&rt->att, &rt->sample, rt->period_ns / 1e9);
+    nl_attitude_update(&rt->att, rt->sample.accel, rt->sample.gyro,
+                       rt->period_ns / 1e9);
     for (i = 0; i < 3; i++)
         if (fabs(rt->att.rate[i]) > rt->cfg.still_rad_s)
             still = 0;

@@ -75,8 +75,8 @@ typedef struct fw_runtime {
     mpu imu;
     vl53l0x range;
     int have_range;
-    fw_attitude att;
-    mpu_bias_acc bias;
+    nl_attitude att;          /* shared/nl_imu.h: the trainer's filter */
+    nl_imu_bias bias;
 
     void *agent_mem;          /* malloc'd once at start-up */
     nl_agent *agent;

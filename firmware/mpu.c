@@ -1,5 +1,5 @@
 /*
- * mpu.c - MPU-6050 family driver and Mahony attitude filter.
+ * mpu.c - MPU-6050 family driver.
  */
 #include "mpu.h"
 
@@ -7,7 +7,6 @@
 #include <math.h>
 #include <string.h>
 
-#define DEG2RAD (3.14159265358979323846 / 180.0)
 
 void mpu_config_default(mpu_config *c)
 {
@@ -77,12 +76,13 @@ void mpu_decode(const uint8_t raw[MPU_BURST_LEN], unsigned accel_range_g,
 {
     int ai = range_index(accel_range_g, 2), gi = range_index(gyro_range_dps, 250);
     double a = accel_sens[ai < 0 ? 0 : ai], g = gyro_sens[gi < 0 ? 0 : gi];
-    int16_t t = be16(raw + 6);
+    int16_t t = be16(raw + 6), counts[6];
     int i;
     for (i = 0; i < 3; i++) {
-        out->accel[i] = be16(raw + 2 * i) / a * MPU_G;
-        out->gyro[i] = be16(raw + 8 + 2 * i) / g * DEG2RAD;
+        counts[i] = be16(raw + 2 * i);
+        counts[3 + i] = be16(raw + 8 + 2 * i);
     }
+    nl_imu_from_counts(counts, a, g, out->accel, out->gyro);
     /* MPU-6050: raw/340 + 36.53 (register map 4.18); MPU-6500/9250:
      * raw/333.87 + 21 (register map 4.23, RoomTemp_Offset 0 assumed). */
     if (type == MPU_6500 || type == MPU_9250)
@@ -178,115 +178,15 @@ int mpu_read(mpu *m, mpu_sample *out)
     return 0;
 }
 
-void mpu_bias_reset(mpu_bias_acc *b)
-{
-    memset(b, 0, sizeof *b);
-}
-
-void mpu_bias_add(mpu_bias_acc *b, const mpu_sample *s)
-{
-    int i;
-    b->n++;
-    for (i = 0; i < 3; i++) {
-        b->sum[i] += s->gyro[i];
-        b->sumsq[i] += s->gyro[i] * s->gyro[i];
-        b->acc_sum[i] += s->accel[i];
-        b->acc_sumsq[i] += s->accel[i] * s->accel[i];
-    }
-}
-
-static double stddev(double sum, double sumsq, unsigned n)
-{
-    double mean = sum / n, var = sumsq / n - mean * mean;
-    return var > 0.0 ? sqrt(var) : 0.0;
-}
-
-int mpu_bias_finish(mpu *m, const mpu_bias_acc *b, double gyro_std_max,
+int mpu_bias_finish(mpu *m, const nl_imu_bias *b, double gyro_std_max,
                     double accel_std_max)
 {
+    double mean[3];
     int i;
-    if (b->n < 10)
+    if (nl_imu_bias_finish(b, gyro_std_max, accel_std_max, mean) != NL_IMU_OK)
         return -EAGAIN;
-    for (i = 0; i < 3; i++)
-        if (stddev(b->sum[i], b->sumsq[i], b->n) > gyro_std_max ||
-            stddev(b->acc_sum[i], b->acc_sumsq[i], b->n) > accel_std_max)
-            return -EAGAIN;
     /* The samples already had the current startup bias removed. */
     for (i = 0; i < 3; i++)
-        m->startup_bias[i] += b->sum[i] / b->n;
+        m->startup_bias[i] += mean[i];
     return 0;
-}
-
-/* ---- Mahony ------------------------------------------------------------ */
-
-void fw_attitude_init(fw_attitude *a, double kp, double ki)
-{
-    memset(a, 0, sizeof *a);
-    a->q[0] = 1.0;
-    a->kp = kp;
-    a->ki = ki;
-}
-
-static void euler(fw_attitude *a)
-{
-    const double *q = a->q;
-    double sp = 2.0 * (q[0] * q[2] - q[3] * q[1]);
-    a->roll = atan2(2.0 * (q[0] * q[1] + q[2] * q[3]),
-                    1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
-    a->pitch = sp >= 1.0 ? 1.5707963267948966 :
-               sp <= -1.0 ? -1.5707963267948966 : asin(sp);
-    a->yaw = atan2(2.0 * (q[0] * q[3] + q[1] * q[2]),
-                   1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]));
-}
-
-void fw_attitude_update(fw_attitude *a, const mpu_sample *s, double dt)
-{
-    double ax = s->accel[0], ay = s->accel[1], az = s->accel[2];
-    double gx = s->gyro[0], gy = s->gyro[1], gz = s->gyro[2];
-    double n = sqrt(ax * ax + ay * ay + az * az);
-    double *q = a->q, qw, qx, qy, qz, vx, vy, vz, ex, ey, ez;
-    memcpy(a->rate, s->gyro, sizeof a->rate);
-    if (!a->started) {
-        /* Start from the accelerometer: roll = atan2(ay, az), pitch =
-         * atan2(-ax, sqrt(ay^2 + az^2)), yaw 0. */
-        double r = n > 0.0 ? atan2(ay, az) : 0.0;
-        double p = n > 0.0 ? atan2(-ax, sqrt(ay * ay + az * az)) : 0.0;
-        double cr = cos(r / 2), sr = sin(r / 2), cp = cos(p / 2), sp = sin(p / 2);
-        q[0] = cr * cp;
-        q[1] = sr * cp;
-        q[2] = cr * sp;
-        q[3] = -sr * sp;
-        a->started = 1;
-        euler(a);
-        return;
-    }
-    if (n > 0.0) {
-        ax /= n; ay /= n; az /= n;
-        /* Gravity direction the quaternion predicts, in the body frame. */
-        vx = 2.0 * (q[1] * q[3] - q[0] * q[2]);
-        vy = 2.0 * (q[0] * q[1] + q[2] * q[3]);
-        vz = q[0] * q[0] - q[1] * q[1] - q[2] * q[2] + q[3] * q[3];
-        /* Error = measured x predicted. */
-        ex = ay * vz - az * vy;
-        ey = az * vx - ax * vz;
-        ez = ax * vy - ay * vx;
-        if (a->ki > 0.0) {
-            a->integral[0] += a->ki * ex * dt;
-            a->integral[1] += a->ki * ey * dt;
-            a->integral[2] += a->ki * ez * dt;
-        }
-        gx += a->kp * ex + a->integral[0];
-        gy += a->kp * ey + a->integral[1];
-        gz += a->kp * ez + a->integral[2];
-    }
-    /* q += 0.5 q (x) (0, g) dt */
-    gx *= 0.5 * dt; gy *= 0.5 * dt; gz *= 0.5 * dt;
-    qw = q[0]; qx = q[1]; qy = q[2]; qz = q[3];
-    q[0] += -qx * gx - qy * gy - qz * gz;
-    q[1] += qw * gx + qy * gz - qz * gy;
-    q[2] += qw * gy - qx * gz + qz * gx;
-    q[3] += qw * gz + qx * gy - qy * gx;
-    n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-    q[0] /= n; q[1] /= n; q[2] /= n; q[3] /= n;
-    euler(a);
 }

@@ -1,6 +1,6 @@
 /*
  * mpu.h - InvenSense MPU-6050 / MPU-6500 / MPU-9250 accelerometer + gyro
- * driver (the 9250's magnetometer is not used), and the attitude filter.
+ * driver (the 9250's magnetometer is not used).
  * Register map: MPU-6000/6050 Register Map rev 4.2 (the 6500/9250 keep the
  * same addresses for everything used here).
  */
@@ -8,6 +8,7 @@
 #define FW_MPU_H
 
 #include "i2c.h"
+#include "nl_imu.h"
 
 #define MPU_ADDR_LOW 0x68    /* AD0 low */
 #define MPU_ADDR_HIGH 0x69   /* AD0 high */
@@ -32,7 +33,7 @@
 #define MPU_WHO_MPU9255 0x73
 
 #define MPU_BURST_LEN 14
-#define MPU_G 9.80665                 /* m/s^2 per g */
+#define MPU_G NL_IMU_G                 /* m/s^2 per g */
 
 enum mpu_type { MPU_AUTO = 0, MPU_6050, MPU_6500, MPU_9250 };
 
@@ -91,39 +92,15 @@ void mpu_decode(const uint8_t raw[MPU_BURST_LEN], unsigned accel_range_g,
 /* One burst read and decode, calibrated.  0 or negative errno. */
 int mpu_read(mpu *m, mpu_sample *out);
 
-/* ---- start-up gyro bias ---------------------------------------------- */
+/* ---- start-up gyro bias (sums: shared/nl_imu.h) ------------------------ */
 
-typedef struct mpu_bias_acc {
-    unsigned n;
-    double sum[3], sumsq[3];
-    double acc_sum[3], acc_sumsq[3];
-} mpu_bias_acc;
-
-void mpu_bias_reset(mpu_bias_acc *b);
-void mpu_bias_add(mpu_bias_acc *b, const mpu_sample *s);
-/* If the robot was still (gyro std <= gyro_std_max rad/s and accel std <=
- * accel_std_max m/s^2 on every axis over >= 10 samples), store the mean
- * gyro as m->startup_bias (on top of the config bias) and return 0; else
- * -EAGAIN and keep the config bias only. */
-int mpu_bias_finish(mpu *m, const mpu_bias_acc *b, double gyro_std_max,
+/* If the robot was still over the samples in b (nl_imu_bias_finish with
+ * these limits), add their mean gyro to m->startup_bias (on top of the
+ * config bias) and return 0; else -EAGAIN and keep the config bias only. */
+int mpu_bias_finish(mpu *m, const nl_imu_bias *b, double gyro_std_max,
                     double accel_std_max);
 
-/* ---- attitude: Mahony filter (accelerometer + gyro, no magnetometer) -- */
-
-typedef struct fw_attitude {
-    double q[4];              /* body-to-world quaternion w, x, y, z */
-    double kp;                /* proportional gain on the gravity error (1/s) */
-    double ki;                /* integral gain (1/s^2); 0 = off */
-    double integral[3];
-    int started;
-    double roll, pitch, yaw;  /* rad, ZYX Euler angles */
-    double rate[3];           /* rad/s, body rates (calibrated gyro) */
-} fw_attitude;
-
-/* kp 2.0, ki 0.0 (the start-up bias already removes the gyro offset). */
-void fw_attitude_init(fw_attitude *a, double kp, double ki);
-/* One update with sample s over dt seconds; the first call starts from the
- * accelerometer's roll and pitch. */
-void fw_attitude_update(fw_attitude *a, const mpu_sample *s, double dt);
+/* The attitude filter is shared/nl_imu.h's nl_attitude (the simulator
+ * trains on the same code). */
 
 #endif /* FW_MPU_H */

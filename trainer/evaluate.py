@@ -141,8 +141,12 @@ def evaluate(policy: Path, episodes: int = 20, seed: Optional[int] = None,
     sensing, prims, extra = read_task_ini(settings, robot)
     tr = extra.get("trainer", {})
     seed = int(tr.get("seed", 0)) if seed is None else seed
+    # A policy.ini from before the firmware sensor model: ideal sensors,
+    # continuous targets (what those policies were trained on).
     s = default_settings(algo=algo, primitives=prims.name, max_actions=max_actions,
                          progress_source=tr.get("progress_source", "range"),
+                         sensors=tr.get("sensors", "ideal"),
+                         servo_calibration=tr.get("servo_calibration", "none"),
                          imu_noise=imu_noise, seed=seed)
     for k, v in prims.settings().items():
         if k in ("step_rad", "stride_m", "lift_m", "push_m"):

@@ -56,6 +56,14 @@ RUN_OPTIONS = (
     ("progress_source", str, "range", "growth measurement: range (forward range sensor "
                                       "to a wall) or truth (simulator odometry)"),
     ("imu_noise", float, 0.0, "std of IMU noise (rad, rad/s; accelerations 10x in m/s^2)"),
+    ("sensors", str, "firmware", "firmware: the IMU and range as the firmware computes them "
+                                 "(MPU counts, start-up gyro bias, the Mahony filter of "
+                                 "shared/nl_imu.c, whole mm), with its start-up; ideal: "
+                                 "ground truth"),
+    ("servo_calibration", str, "default", "servo calibration INI whose PCA9685 steps the "
+                                          "targets are quantised to (default: "
+                                          "firmware/config/servo_calibration.ini; none: "
+                                          "continuous targets)"),
     ("checkpoint_every", int, 25, "save policy and CSV every this many episodes"),
 )
 NL_OPTIONS = (
@@ -187,11 +195,22 @@ class Task:
                                 goal_m=self.sensing.c.goal_m,
                                 fall_ratio=self.sensing.c.fall_ratio,
                                 progress_source=s["progress_source"],
-                                imu_noise=s["imu_noise"])
+                                imu_noise=s["imu_noise"], sensors=s["sensors"],
+                                servo_calibration=calibration_path(s["servo_calibration"]))
         self.robot = self.env.robot
 
     def close(self):
         self.env.close()
+
+
+def calibration_path(value: str) -> Optional[str]:
+    """The servo_calibration setting as the env's argument."""
+    from sim.quadruped.servo import DEFAULT_CALIBRATION
+    if value in (None, "none"):
+        return None
+    if value == "default":
+        return str(DEFAULT_CALIBRATION)
+    return str(value)
 
 
 def needs_params(s, n_primitives: int) -> NeedsParams:
@@ -229,6 +248,12 @@ def validate_settings(s: Dict[str, Any]) -> None:
         raise ValueError("--ticks must be >= 0 (0 = the set's default)")
     if s["progress_source"] not in ("range", "truth"):
         raise ValueError(f"--progress-source {s['progress_source']!r}: choose range or truth")
+    if s["sensors"] not in ("firmware", "ideal"):
+        raise ValueError(f"--sensors {s['sensors']!r}: choose firmware or ideal")
+    cal = calibration_path(s["servo_calibration"])
+    if cal is not None and not Path(cal).is_file():
+        raise ValueError(f"--servo-calibration {s['servo_calibration']!r}: no such file; fix: "
+                         f"the INI tools.servo_cal wrote, 'default' or 'none'")
     from sim.quadruped.robot import load_robot
     from sim.quadruped.task import PrimitiveSet, Sensing
     robot = load_robot()
@@ -405,7 +430,9 @@ def train(s: Dict[str, Any], out: Path, progress: bool = True, resume: bool = Fa
     write_task_ini(out / "policy.ini", task.sensing, task.prims,
                    extra={"trainer": {"algo": s["algo"], "seed": s["seed"],
                                       "episodes": s["episodes"],
-                                      "progress_source": s["progress_source"]}})
+                                      "progress_source": s["progress_source"],
+                                      "sensors": s["sensors"],
+                                      "servo_calibration": s["servo_calibration"]}})
     t0 = time.time()
     bar = ex.progress(s["episodes"], f"quadruped {s['algo']} seed {s['seed']}",
                       enabled=progress)

@@ -11,6 +11,11 @@ The environment is the robot as its firmware sees it, at the firmware's
   each servo moves toward its target no faster than ``speed_rad_s`` and
   with no more than ``stall_torque_nm`` (PyBullet position control with a
   velocity and force limit).
+* **PWM** (``servo_calibration``, default the project's example
+  firmware/config/servo_calibration.ini): each target goes to the servo as
+  the firmware sends it, one of the PCA9685's 4096 steps of the 20 ms frame
+  through the calibration (0.0077 rad steps; sim/quadruped/servo.py).
+  ``None``: continuous targets.
 * **observation** (float64, :data:`OBS_FIELDS`): IMU attitude (roll,
   pitch), body rates and accelerations (specific force, as an
   accelerometer measures it), forward progress, the 12 commanded targets,
@@ -18,6 +23,17 @@ The environment is the robot as its firmware sees it, at the firmware's
   as the C struct ``nl_quad_obs`` (shared/nl_quad.h), so sensing copies
   them in one move.  Optional Gaussian noise and constant bias on the IMU
   and the range sensor.
+* **sensors** ``"firmware"`` (default): what the firmware computes from its
+  chips, with the firmware's code (sim/quadruped/imu.py, shared/nl_imu.c):
+  every control tick the true specific force and body rate become
+  MPU-6050 counts at the configured ranges, are decoded, have the start-up
+  gyro bias removed and update the Mahony attitude filter; the range is
+  whole millimetres as the VL53L0X reports it.  ``reset`` then also runs
+  the firmware's start-up at the rest pose (``rest_hold_s`` settling,
+  ``bias_s`` measuring the gyro bias, one tick that starts the filter),
+  so the first observation is the one the firmware's first decision sees.
+  ``"ideal"``: the true attitude, exact rates, accelerations averaged over
+  the step, the exact range, no start-up.
 * **progress**: ``progress_source="range"`` (default) measures it as the
   real robot can: the start range to a wall minus the range now (a wall
   stands goal_m + 0.5 m ahead of the start); ``"truth"`` uses the
@@ -50,7 +66,10 @@ import pybullet
 from gymnasium import spaces
 from pybullet_utils import bullet_client
 
+from sim.quadruped.imu import ACCEL_LSB_PER_G, GYRO_LSB_PER_DPS, ImuFrontEnd
 from sim.quadruped.robot import Robot, load_robot, write_urdf
+from sim.quadruped.servo import DEFAULT_CALIBRATION, PCA9685_OSC_HZ, load_quantizer
+from trainer._nl import ffi, lib
 
 OBS_FIELDS = ("roll", "pitch", "rate_x", "rate_y", "rate_z", "acc_x", "acc_y", "acc_z",
               "progress") + tuple(f"target_{j}" for j in range(12)) + ("range",)
@@ -65,6 +84,11 @@ N_SENSE = 21
 GRAVITY = 9.81
 
 
+def vl53l0x_mm(range_m: float) -> int:
+    """The VL53L0X's reading of a range: whole millimetres, rounded."""
+    return int(math.floor(1000.0 * range_m + 0.5))
+
+
 class QuadrupedEnv(gym.Env):
     """The needsbot quadruped; see the module docstring."""
 
@@ -76,6 +100,11 @@ class QuadrupedEnv(gym.Env):
                  progress_source: str = "range",
                  imu_noise: float = 0.0, imu_bias: float = 0.0,
                  range_noise_m: float = 0.0, position_gain: float = 0.2,
+                 sensors: str = "firmware", accel_range_g: int = 4,
+                 gyro_range_dps: int = 500, attitude_kp: Optional[float] = None,
+                 rest_hold_s: float = 0.5, bias_s: float = 1.0,
+                 servo_calibration: Optional[str] = str(DEFAULT_CALIBRATION),
+                 pca9685_osc_hz: float = PCA9685_OSC_HZ,
                  render_size=(160, 120)):
         """
         robot_ini: path of the robot description (default shared/robot.ini).
@@ -86,12 +115,24 @@ class QuadrupedEnv(gym.Env):
         goal_m: forward distance of success (m).
         fall_ratio: fall below this fraction of the standing torso height.
         progress_source: "range" (forward range sensor) or "truth".
-        imu_noise: std of the Gaussian noise on attitude (rad), rates
-            (rad/s) and accelerations (10x, m/s^2).
+        imu_noise: std of the Gaussian noise on attitude (rad; "ideal"
+            sensors only), rates (rad/s) and accelerations (10x, m/s^2); with
+            "firmware" sensors it is added to every tick's raw sample.
         imu_bias: constant bias of the same, drawn once per episode with
             this std.
         range_noise_m: std of the range sensor's noise (m).
         position_gain: PyBullet position-control gain of the servos.
+        sensors: "firmware" (the firmware's IMU path and range in mm, with
+            its start-up in reset) or "ideal" (ground truth); see above.
+        accel_range_g, gyro_range_dps: the IMU's configured full-scale
+            ranges (firmware/config/imu.ini: 4 g, 500 dps).
+        attitude_kp: the filter's gain (default NL_ATTITUDE_KP, as the
+            firmware's [loop] attitude_kp).
+        rest_hold_s, bias_s: the firmware's start-up ([safety] rest_hold_s,
+            [loop] bias_s; defaults 0.5 s and 1.0 s).
+        servo_calibration: servo calibration INI whose PCA9685 steps the
+            targets are quantised to; None for continuous targets.
+        pca9685_osc_hz: the PCA9685 oscillator ([bus] pca9685_osc_hz).
         render_size: (width, height) of rgb_array frames.
         """
         super().__init__()
@@ -101,6 +142,10 @@ class QuadrupedEnv(gym.Env):
             raise ValueError(f"progress_source {progress_source!r}: use 'range' or 'truth'")
         if substeps < 1 or action_ticks < 1 or max_actions < 1:
             raise ValueError("substeps, action_ticks and max_actions must be >= 1")
+        if sensors not in ("firmware", "ideal"):
+            raise ValueError(f"sensors {sensors!r}: use 'firmware' or 'ideal'")
+        if not (rest_hold_s >= 0 and bias_s >= 0):
+            raise ValueError("rest_hold_s and bias_s must be >= 0")
         self.robot: Robot = load_robot(robot_ini)
         self.render_mode = render_mode
         self.substeps = int(substeps)
@@ -125,6 +170,20 @@ class QuadrupedEnv(gym.Env):
         self._torque = [float(v) for v in r.c.stall_torque_nm]
         self._speed = [float(v) for v in r.c.speed_rad_s]
         self._deadband = float(r.deadband_rad)
+        self.sensors = sensors
+        self._pwm = load_quantizer(servo_calibration, r, pca9685_osc_hz)
+        self.servo_calibration = servo_calibration
+        self._imu = ImuFrontEnd(accel_range_g, gyro_range_dps, attitude_kp, self.control_dt)
+        self._lsb = (ACCEL_LSB_PER_G[accel_range_g], GYRO_LSB_PER_DPS[gyro_range_dps])
+        # The firmware's start-up lengths: (uint64_t)(s * rate + 0.5) ticks.
+        self._settle_ticks = int(rest_hold_s * r.control_hz + 0.5)
+        self._bias_ticks = int(bias_s * r.control_hz + 0.5)
+        self._simu = ffi.new("sim_imu *")
+        self._simu.gravity = GRAVITY
+        self._simu.dt = self.control_dt
+        self._simu.accel_lsb_per_g, self._simu.gyro_lsb_per_dps = self._lsb
+        self._noise6 = ffi.new("double[6]")
+        self._imu_raw_ideal = ((0.0, 0.0, GRAVITY), (0.0, 0.0, 0.0))
 
         self.action_space = spaces.Box(self._lower.astype(np.float32),
                                        self._upper.astype(np.float32), dtype=np.float32)
@@ -168,7 +227,7 @@ class QuadrupedEnv(gym.Env):
         wall_vis = p.createVisualShape(p.GEOM_BOX, halfExtents=[0.01, 1.5, 0.5],
                                        rgbaColor=[0.8, 0.8, 0.7, 1])
         self._wall = p.createMultiBody(0, wall, wall_vis, [self._wall_x, 0, 0.5])
-        self._servo_cmd = self._rest.copy()
+        self._servo_cmd = self._rest.tolist()
         for j in self._joints:
             p.setJointMotorControl2(self._body, j, p.POSITION_CONTROL,
                                     targetPosition=self._rest[j], force=self._torque[j],
@@ -224,6 +283,79 @@ class QuadrupedEnv(gym.Env):
             return hit[2] * n
         return self._range_max
 
+    def _specific_force(self, m, lin, ang, dt):
+        """(accel, gyro) in the body frame: R^T (a - g) over the last dt
+        (a from the change of the base velocity) and R^T omega."""
+        prev = self._prev_lin
+        a = [(lin[0] - prev[0]) / dt, (lin[1] - prev[1]) / dt,
+             (lin[2] - prev[2]) / dt + GRAVITY]
+        self._prev_lin = lin
+        acc = [m[i] * a[0] + m[3 + i] * a[1] + m[6 + i] * a[2] for i in range(3)]
+        gyro = [m[i] * ang[0] + m[3 + i] * ang[1] + m[6 + i] * ang[2] for i in range(3)]
+        return acc, gyro
+
+    def _imu_noise(self):
+        """This tick's IMU noise and bias as sim_imu_sample takes them
+        (accel m/s^2, gyro rad/s), or NULL."""
+        if not (self.imu_noise > 0 or self.imu_bias > 0):
+            return ffi.NULL
+        noise = (self._rng.normal(0, self.imu_noise, 8) if self.imu_noise > 0
+                 else np.zeros(8)) + self._bias
+        n = self._noise6
+        for i in range(3):
+            n[i] = 10.0 * noise[5 + i]
+            n[3 + i] = noise[2 + i]
+        return n
+
+    def _imu_tick(self):
+        """One control tick of the firmware's IMU path: the chip's sample
+        of this tick (sim/native/sim_imu.c), decoded by the front end (no
+        filter update)."""
+        pos, orn = self._c_base()
+        lin, ang = self._c_vel()
+        m = self._c_matrix(orn)
+        lib.sim_imu_sample(self._simu, m, lin, ang, self._imu_noise())
+        self._imu.sample(self._simu.counts)
+        return pos, m
+
+    @property
+    def imu_raw(self):
+        """The last raw IMU sample, body frame: ((accel m/s^2), (gyro
+        rad/s)), noise included; what the SITL bridge's chip model gets."""
+        if self.sensors == "firmware":
+            s = self._simu
+            return tuple(s.accel), tuple(s.gyro)
+        return self._imu_raw_ideal
+
+    def _range_reading(self, pos, m):
+        """The range sensor's reading (m); keeps the true range in
+        range_true_m."""
+        true_m = self._range(pos, m)
+        rng_m = true_m
+        if self.range_noise_m > 0:
+            rng_m = min(max(rng_m + self._rng.normal(0, self.range_noise_m), 0.0),
+                        self._range_max)
+        self.range_true_m = true_m
+        return rng_m
+
+    def _observe_firmware(self, pos, m):
+        """The observation from the front end's state after this tick."""
+        obs = self._obs
+        att = self._imu.att
+        obs[OBS_ROLL] = att.roll
+        obs[OBS_PITCH] = att.pitch
+        for i in range(3):
+            obs[2 + i] = att.rate[i]
+            obs[5 + i] = self._imu.accel[i]
+        mm = vl53l0x_mm(self._range_reading(pos, m))
+        obs[OBS_RANGE] = mm / 1000.0
+        if self.progress_source == "range":
+            # firmware fw_run.c: (start_mm - mm) / 1000
+            obs[OBS_PROGRESS] = (self._range0_mm - mm) / 1000.0
+        else:
+            obs[OBS_PROGRESS] = pos[0] - self._origin[0]
+        return obs, mm
+
     def _observe(self, pos, orn, lin, ang, dt):
         m = self._c_matrix(orn)  # row-major world-from-body
         obs = self._obs
@@ -233,19 +365,12 @@ class QuadrupedEnv(gym.Env):
         pitch = -math.asin(max(-1.0, min(1.0, m[6])))
         obs[OBS_ROLL] = roll
         obs[OBS_PITCH] = pitch
-        # Body-frame rates: R^T omega.
+        acc, gyro = self._specific_force(m, lin, ang, dt)
+        self._imu_raw_ideal = (tuple(acc), tuple(gyro))
         for i in range(3):
-            obs[2 + i] = m[i] * ang[0] + m[3 + i] * ang[1] + m[6 + i] * ang[2]
-        # Specific force in the body frame: R^T (a - g).
-        a = [(lin[i] - self._prev_lin[i]) / dt for i in range(3)]
-        a[2] += GRAVITY
-        for i in range(3):
-            obs[5 + i] = m[i] * a[0] + m[3 + i] * a[1] + m[6 + i] * a[2]
-        self._prev_lin = lin
-        rng_m = self._range(pos, m)
-        if self.range_noise_m > 0:
-            rng_m = min(max(rng_m + self._rng.normal(0, self.range_noise_m), 0.0),
-                        self._range_max)
+            obs[2 + i] = gyro[i]
+            obs[5 + i] = acc[i]
+        rng_m = self._range_reading(pos, m)
         obs[OBS_RANGE] = rng_m
         if self.imu_noise > 0 or self.imu_bias > 0:
             noise = self._rng.normal(0, self.imu_noise, 8) if self.imu_noise > 0 else 0.0
@@ -256,17 +381,21 @@ class QuadrupedEnv(gym.Env):
         if self.progress_source == "range":
             obs[OBS_PROGRESS] = self._range0 - rng_m
         else:
-            obs[OBS_PROGRESS] = pos[0] - self._start_pos[0]
+            obs[OBS_PROGRESS] = pos[0] - self._origin[0]
         return obs
 
     # ---- gym API --------------------------------------------------------
     def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        """Restore the settled start state.  With "firmware" sensors, then
+        the firmware's start-up at the rest pose (unless ``options``
+        ``{"startup": False}``: the SITL bridge, whose firmware runs its
+        own), and x, y count from where the first decision starts."""
         super().reset(seed=seed)
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         p = self._p
         p.restoreState(self._state)
-        self._servo_cmd = self._rest.copy()
+        self._servo_cmd = self._rest.tolist()
         self._command_servos()
         self._targets = self._rest.copy()
         self._bias = (self._rng.normal(0, self.imu_bias, 8) if self.imu_bias > 0
@@ -276,7 +405,23 @@ class QuadrupedEnv(gym.Env):
         self._prev_lin = lin
         self._obs = np.zeros(len(OBS_FIELDS))
         self._range0 = 0.0
-        self._observe(pos, orn, lin, ang, self.control_dt)
+        self._range0_mm = 0
+        self._origin = self._start_pos
+        startup = (options or {}).get("startup", True)
+        if self.sensors == "firmware":
+            lib.sim_imu_reset(self._simu, lin)
+            imu = self._imu
+            if startup:
+                pos, m = self._startup()
+            else:
+                imu.start()
+                pos, m = self._imu_tick()
+                imu.update()
+            self._origin = (pos[0], pos[1], self._start_pos[2])
+            obs, mm = self._observe_firmware(pos, m)
+            self._range0_mm = mm
+        else:
+            self._observe(pos, orn, lin, ang, self.control_dt)
         self._range0 = self._obs[OBS_RANGE]
         self._obs[OBS_PROGRESS] = 0.0
         self._obs[OBS_TARGETS] = self._targets
@@ -284,32 +429,71 @@ class QuadrupedEnv(gym.Env):
         self._time = 0.0
         return self._obs.copy(), self._info(pos, False, False)
 
+    def _startup(self):
+        """The firmware's start-up (fw_run.c tick_bias), live from the
+        settled state: max(1, settle + sample) ticks at rest, the gyro bias
+        over the last `sample` of them; then the filter restarts and the
+        next tick's sample (the first RUN tick) starts it.  Simulated, not
+        restored from a saved end state: a PyBullet run continued from
+        restoreState differs (1e-5 m within a step, measured) from the
+        same run continued live, and the SITL bridge's body runs it live."""
+        imu = self._imu
+        imu.start()
+        n_start = max(1, self._settle_ticks + self._bias_ticks)
+        for k in range(n_start):
+            self._physics_tick()
+            self._imu_tick()
+            if k >= self._settle_ticks:
+                imu.add_bias()
+        if self._bias_ticks:
+            imu.finish_bias()
+        imu.restart_filter()
+        self._physics_tick()
+        pos, m = self._imu_tick()
+        imu.update()
+        return pos, m
+
+    def _physics_tick(self):
+        step = self._c_step
+        for _ in range(self.substeps):
+            step()
+
     def _info(self, pos, success, fell):
-        return {"x": pos[0] - self._start_pos[0], "y": pos[1] - self._start_pos[1],
+        return {"x": pos[0] - self._origin[0], "y": pos[1] - self._origin[1],
                 "z": pos[2], "success": success, "fell": fell,
                 "progress": float(self._obs[OBS_PROGRESS]), "time": self._time,
                 "actions": self._actions}
 
     def step(self, action):
-        targets = np.clip(np.asarray(action, dtype=np.float64), self._lower, self._upper)
+        targets = np.minimum(np.maximum(np.asarray(action, dtype=np.float64), self._lower),
+                             self._upper)
         self._targets = targets
         db = self._deadband
         cmd = self._servo_cmd
-        tl = targets.tolist()
+        # what the servos are sent: the PCA9685's steps, or the targets
+        tl = self._pwm.quantize(targets.tolist()) if self._pwm else targets.tolist()
         moved = [j for j in range(12) if abs(tl[j] - cmd[j]) >= db]
         if moved:
             for j in moved:
                 cmd[j] = tl[j]
             self._command_servos(moved)
-        step = self._c_step
-        for _ in range(self.action_ticks * self.substeps):
-            step()
+        if self.sensors == "firmware":
+            imu = self._imu
+            for _ in range(self.action_ticks):
+                self._physics_tick()
+                pos, m = self._imu_tick()
+                imu.update()
+            obs, _ = self._observe_firmware(pos, m)
+        else:
+            step = self._c_step
+            for _ in range(self.action_ticks * self.substeps):
+                step()
+            pos, orn, lin, ang = self._read()
+            obs = self._observe(pos, orn, lin, ang, self.action_ticks * self.control_dt)
         self._actions += 1
         self._time += self.action_ticks * self.control_dt
-        pos, orn, lin, ang = self._read()
-        obs = self._observe(pos, orn, lin, ang, self.action_ticks * self.control_dt)
         obs[OBS_TARGETS] = targets
-        x = pos[0] - self._start_pos[0]
+        x = pos[0] - self._origin[0]
         fell = pos[2] < self.fall_height
         success = (not fell) and x >= self.goal_m
         progress = obs[OBS_PROGRESS]
@@ -355,6 +539,12 @@ class QuadrupedEnv(gym.Env):
     @property
     def body_id(self) -> int:
         return self._body
+
+    def true_attitude(self):
+        """(roll, pitch) of the torso from the simulator (rad)."""
+        _, orn = self._c_base()
+        m = self._c_matrix(orn)
+        return math.atan2(m[7], m[8]), -math.asin(max(-1.0, min(1.0, m[6])))
 
     @property
     def targets(self) -> np.ndarray:

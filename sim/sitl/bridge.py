@@ -5,9 +5,11 @@ I2C transaction it makes goes to this bridge, which answers from
 register-level models of the robot's chips, filled from a simulated body:
 
 * PCA9685 (0x40): the firmware's servo pulses are decoded back to joint
-  angles with the same servo calibration file the firmware reads;
+  angles with the same servo calibration file the firmware reads
+  (sim/quadruped/servo.py, which the env's own PWM model uses);
 * MPU-6050 (0x68): the body's specific force and angular rates, encoded
-  as the chip's 14-byte burst for the ranges the firmware configured;
+  as the chip's 14-byte burst for the ranges the firmware configured
+  (sim/quadruped/imu.py mpu_counts, as the env encodes them);
 * VL53L0X (0x29, optional): the forward range in millimetres.
 
 Time is the bridge's: on each ``TICK`` the body advances exactly one
@@ -43,10 +45,11 @@ import sys
 from pathlib import Path
 from typing import Callable, Dict, List, Optional, Sequence
 
+from sim.quadruped.imu import ACCEL_LSB_PER_G, CHIP_G as G, GYRO_LSB_PER_DPS, mpu_counts
+from sim.quadruped.env import vl53l0x_mm
+from sim.quadruped.servo import JOINTS, ServoCalibration, pulse_us_for_steps
+
 PROTOCOL = "needsbot-sitl 1"
-JOINTS = ("fl_abd", "fl_hip", "fl_knee", "fr_abd", "fr_hip", "fr_knee",
-          "rl_abd", "rl_hip", "rl_knee", "rr_abd", "rr_hip", "rr_knee")
-G = 9.80665  # m/s^2 per g, as the firmware's driver scales
 
 
 class BusError(Exception):
@@ -127,8 +130,7 @@ class PCA9685(RegisterDevice):
             return None
         on = (r[1] & 0x0F) << 8 | r[0]
         off = (r[3] & 0x0F) << 8 | r[2]
-        period_us = 1e6 * 4096 * (self.regs[self.PRE_SCALE] + 1) / self.osc_hz
-        return period_us * ((off - on) % 4096) / 4096
+        return pulse_us_for_steps(self.regs[self.PRE_SCALE], self.osc_hz, (off - on) % 4096)
 
 
 class MPU6050(RegisterDevice):
@@ -136,8 +138,8 @@ class MPU6050(RegisterDevice):
     what set_sample last encoded."""
 
     WHO, PWR1, GYRO_CONFIG, ACCEL_CONFIG, DATA = 0x75, 0x6B, 0x1B, 0x1C, 0x3B
-    ACCEL_SENS = (16384.0, 8192.0, 4096.0, 2048.0)   # LSB per g
-    GYRO_SENS = (131.0, 65.5, 32.8, 16.4)            # LSB per deg/s
+    ACCEL_SENS = tuple(ACCEL_LSB_PER_G[r] for r in (2, 4, 8, 16))
+    GYRO_SENS = tuple(GYRO_LSB_PER_DPS[r] for r in (250, 500, 1000, 2000))
 
     def __init__(self, who_am_i: int = 0x68):
         super().__init__()
@@ -159,11 +161,11 @@ class MPU6050(RegisterDevice):
 
     def set_sample(self, accel: Sequence[float], gyro: Sequence[float], temp_c: float = 25.0):
         """accel: specific force, m/s^2, body frame; gyro: rad/s."""
-        a = self.ACCEL_SENS[(self.regs[self.ACCEL_CONFIG] >> 3) & 3] / G
-        g = self.GYRO_SENS[(self.regs[self.GYRO_CONFIG] >> 3) & 3] * 180.0 / math.pi
-        vals = [v * a for v in accel] + [(temp_c - 36.53) * 340.0] + [v * g for v in gyro]
-        for i, v in enumerate(vals):
-            c = max(-32768, min(32767, int(math.floor(v + 0.5))))
+        counts = mpu_counts(accel, gyro, self.ACCEL_SENS[(self.regs[self.ACCEL_CONFIG] >> 3) & 3],
+                            self.GYRO_SENS[(self.regs[self.GYRO_CONFIG] >> 3) & 3])
+        temp = max(-32768, min(32767, int(math.floor((temp_c - 36.53) * 340.0 + 0.5))))
+        vals = counts[:3] + (temp,) + counts[3:]
+        for i, c in enumerate(vals):
             self.regs[self.DATA + 2 * i: self.DATA + 2 * i + 2] = (c & 0xFFFF).to_bytes(2, "big")
 
 
@@ -197,20 +199,8 @@ class VL53L0X(RegisterDevice):
 
 # ---- calibration: pulses back to joint angles ----------------------------------
 
-class ServoMap:
+class ServoMap(ServoCalibration):
     """The servo calibration INI (firmware format): pulse -> joint angle."""
-
-    def __init__(self, path: os.PathLike):
-        cp = configparser.ConfigParser(interpolation=None, inline_comment_prefixes=(";",))
-        if not cp.read(path):
-            raise FileNotFoundError(f"{path}: servo calibration not found")
-        self.channel, self.center, self.direction, self.us_per_rad = [], [], [], []
-        for j in JOINTS:
-            s = cp[f"servo.{j}"]
-            self.channel.append(int(s["channel"]))
-            self.center.append(float(s["center_us"]))
-            self.direction.append(int(s["direction"]))
-            self.us_per_rad.append(float(s["us_per_rad"]))
 
     def angles(self, pca: PCA9685) -> Optional[List[float]]:
         """Joint angles the pulses stand for; None if any channel is off."""
@@ -219,7 +209,7 @@ class ServoMap:
             us = pca.pulse_us(self.channel[j])
             if us is None:
                 return None
-            out.append((us - self.center[j]) / (self.direction[j] * self.us_per_rad[j]))
+            out.append(self.angle_for_pulse(j, us))
         return out
 
 
@@ -278,18 +268,23 @@ class StandInBody:
 class EnvBody:
     """The PyBullet robot (sim.quadruped.env.QuadrupedEnv) advanced one
     control tick per TICK: step(targets) with action_ticks = 1, the env's
-    own servo model (dead band, speed, torque) and sensors."""
+    own servo model (dead band, speed, torque).  The chips' inputs are the
+    env's raw per-tick values (imu_raw, range_true_m): the register models
+    here quantise them, the firmware filters them.  The env's own PWM model
+    is off (the PCA9685 model quantises) and so is its start-up (the
+    firmware runs its own)."""
 
     def __init__(self, seed: int = 0, **env_kwargs):
-        from sim.quadruped.env import OBS_ACC, OBS_RANGE, OBS_RATE, QuadrupedEnv
-        self._acc, self._rate, self._range = OBS_ACC, OBS_RATE, OBS_RANGE
+        from sim.quadruped.env import QuadrupedEnv
         env_kwargs.setdefault("max_actions", 10 ** 9)
+        env_kwargs.setdefault("servo_calibration", None)
+        env_kwargs.setdefault("sensors", "firmware")
         self.env = QuadrupedEnv(action_ticks=1, **env_kwargs)
         self.seed = seed
         self.reset()
 
     def reset(self):
-        self.obs, self.info = self.env.reset(seed=self.seed)
+        self.obs, self.info = self.env.reset(seed=self.seed, options={"startup": False})
         self.targets = list(self.env.robot.rest)
         self.fell = False
 
@@ -303,15 +298,16 @@ class EnvBody:
         self.fell = self.fell or bool(self.info["fell"])
 
     def imu(self):
-        return tuple(self.obs[self._acc]), tuple(self.obs[self._rate])
+        return self.env.imu_raw
 
     def range_m(self) -> float:
-        return float(self.obs[self._range])
+        return self.env.range_true_m
 
     def truth(self) -> Dict[str, float]:
         i = self.info
-        return {"x": i["x"], "y": i["y"], "z": i["z"], "roll": float(self.obs[0]),
-                "pitch": float(self.obs[1]), "fell": self.fell}
+        roll, pitch = self.env.true_attitude()
+        return {"x": i["x"], "y": i["y"], "z": i["z"], "roll": roll, "pitch": pitch,
+                "fell": self.fell}
 
     def close(self):
         self.env.close()
@@ -331,7 +327,7 @@ class Bridge:
         self.imu = MPU6050(imu_who)
         self.devices: Dict[int, RegisterDevice] = {pca_addr: self.pca, imu_addr: self.imu}
         if range_addr is not None:
-            self.devices[range_addr] = VL53L0X(lambda: round(1000.0 * self.body.range_m()))
+            self.devices[range_addr] = VL53L0X(lambda: vl53l0x_mm(self.body.range_m()))
         self.time_ns = 0
         self.ticks = 0
         self.trace = trace

@@ -233,8 +233,8 @@ static void test_bias_and_attitude(void **state)
     mpu m;
     mpu_config c;
     mpu_sample s;
-    mpu_bias_acc b;
-    fw_attitude a;
+    nl_imu_bias b;
+    nl_attitude a;
     i2c_emu_dev *d;
     int i;
     (void)state;
@@ -244,48 +244,48 @@ static void test_bias_and_attitude(void **state)
     i2c_emu_bus(&e, &bus);
     assert_int_equal(mpu_init(&m, &bus, &c), 0);
     i2c_emu_mpu_set_si(d, level, gyro);
-    mpu_bias_reset(&b);
+    nl_imu_bias_reset(&b);
     for (i = 0; i < 50; i++) {
         assert_int_equal(mpu_read(&m, &s), 0);
-        mpu_bias_add(&b, &s);
+        nl_imu_bias_add(&b, s.accel, s.gyro);
     }
     assert_int_equal(mpu_bias_finish(&m, &b, 0.05, 0.5), 0);
     assert_int_equal(mpu_read(&m, &s), 0);
     for (i = 0; i < 3; i++)
         assert_true(fabs(s.gyro[i]) < 0.001);  /* one count at 500 dps */
     /* moving: the bias is not taken */
-    mpu_bias_reset(&b);
+    nl_imu_bias_reset(&b);
     for (i = 0; i < 50; i++) {
         double g[3] = {i % 2 ? 0.5 : -0.5, 0, 0};
         i2c_emu_mpu_set_si(d, level, g);
         assert_int_equal(mpu_read(&m, &s), 0);
-        mpu_bias_add(&b, &s);
+        nl_imu_bias_add(&b, s.accel, s.gyro);
     }
     assert_int_equal(mpu_bias_finish(&m, &b, 0.05, 0.5), -EAGAIN);
 
     /* Attitude: a body rolled 0.3 rad left-side up and pitched 0.2 nose
      * down sees gravity at accel = g (sin p, ... ); the filter starts from
      * the accelerometer, then holds it with no rotation. */
-    fw_attitude_init(&a, 2.0, 0.0);
+    nl_attitude_init(&a, 2.0, 0.0);
     acc[0] = -MPU_G * sin(0.2);
     acc[1] = MPU_G * cos(0.2) * sin(0.3);
     acc[2] = MPU_G * cos(0.2) * cos(0.3);
     memset(&s, 0, sizeof s);
     memcpy(s.accel, acc, sizeof acc);
     for (i = 0; i < 100; i++)
-        fw_attitude_update(&a, &s, 0.02);
+        nl_attitude_update(&a, s.accel, s.gyro, 0.02);
     assert_true(fabs(a.roll - 0.3) < 1e-6);
     assert_true(fabs(a.pitch - 0.2) < 1e-6);
     /* Level again with the gyro rolling at 0.5 rad/s for 0.4 s and an
      * accelerometer that agrees: the filter follows the gyro. */
-    fw_attitude_init(&a, 2.0, 0.0);
+    nl_attitude_init(&a, 2.0, 0.0);
     for (i = 0; i <= 20; i++) {
         double r = 0.5 * 0.02 * i;
         memset(&s, 0, sizeof s);
         s.accel[1] = MPU_G * sin(r);
         s.accel[2] = MPU_G * cos(r);
         s.gyro[0] = 0.5;
-        fw_attitude_update(&a, &s, 0.02);
+        nl_attitude_update(&a, s.accel, s.gyro, 0.02);
     }
     assert_true(fabs(a.roll - 0.2) < 0.02);
     assert_true(fabs(a.pitch) < 1e-6);

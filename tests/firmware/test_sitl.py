@@ -2,9 +2,9 @@
 bridge (sim/sitl/bridge.py) in lockstep.
 
 * protocol, lockstep, decoding and safety against the kinematic stand-in;
-* the PyBullet robot: a policy trained by the trainer (fixtures/nl-seed0)
-  walks forward without falling; its distance and speed against
-  ``trainer evaluate`` on the same policy (xfail: see the test);
+* the PyBullet robot: a policy trained by the trainer (fixtures/) walks
+  forward without falling; its distance and speed against ``trainer
+  evaluate`` on the same policy, decision by decision;
 * golden trace: the observations of a trainer episode, replayed into the
   firmware, give the same decisions as the trainer made.
 """
@@ -17,6 +17,7 @@ import os
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sim.sitl.bridge import (Bridge, EnvBody, PCA9685, ServoMap, StandInBody, VL53L0X,
@@ -68,17 +69,18 @@ def robot():
 
 
 # Walking leg-set policies trained by the trainer (docs/results/quadruped/
-# runs/nl-seed{0,1,2}: 200 needs-learning episodes each; `trainer evaluate`:
-# 0 falls, 1 m reached), each with the policy.ini it was trained with.  The
-# first three seeds, not chosen by their SITL result.
+# runs/nl-seed{1,2,3}: 200 needs-learning episodes each on the default env,
+# firmware sensors and PWM steps), each with the policy.ini it was trained
+# with: the first three seeds whose greedy `trainer evaluate` walks forward
+# (seed 0's walks backward), not chosen by their SITL result.
 FIXTURES = ROOT / "tests" / "firmware" / "fixtures"
-WALK_POLICIES = tuple(FIXTURES / f"nl-seed{s}" / "policy.nlp" for s in (0, 1, 2))
+WALK_POLICIES = tuple(sorted(FIXTURES.glob("nl-seed*/policy.nlp")))
 
 
 @pytest.fixture(scope="module")
 def trained():
     """A leg-set policy (policy.ini beside it): $NEEDSBOT_SITL_POLICY if
-    set, else the nl-seed0 fixture."""
+    set, else the first fixture."""
     if os.environ.get("NEEDSBOT_SITL_POLICY"):
         return Path(os.environ["NEEDSBOT_SITL_POLICY"]).resolve()
     return WALK_POLICIES[0]
@@ -200,17 +202,24 @@ def test_bridge_rejects_other_protocol_version():
 
 # ---- the PyBullet robot: firmware vs trainer evaluate -------------------------------
 
-def sitl_env_run(firmware, policy, tmp_path, actions, extra="", bias_s=0.2):
+# The firmware's start-up as the trainer's env models it (QuadrupedEnv
+# rest_hold_s, bias_s: the firmware's defaults).
+ENV_REST_HOLD_S, ENV_BIAS_S = 0.5, 1.0
+
+
+def sitl_env_run(firmware, policy, tmp_path, actions, extra=""):
     """The firmware on the PyBullet robot for `actions` primitives after
-    the start-up phase (0.1 s rest hold + `bias_s` of gyro bias at rest);
-    returns (result, bridge trace, firmware CSV rows, index of the first
-    RUN row, forward distance of the RUN phase in m)."""
+    its start-up (rest hold + gyro bias at rest, as the env's reset runs
+    it); returns (result, bridge trace, firmware CSV rows, index of the
+    first decision row, forward distance of the RUN phase in m)."""
     ticks_per_action = read_task_ticks(policy.parent / "policy.ini")
     cfg = write_config(tmp_path / "sitl.ini", policy, policy.parent / "policy.ini",
-                       f"[learn]\nepisode_actions = 1000\n[loop]\nbias_s = {bias_s!r}\n" + extra)
+                       f"[learn]\nepisode_actions = 100000\nsuccess_distance_m = 100\n"
+                       f"[loop]\nbias_s = {ENV_BIAS_S!r}\n"
+                       f"[safety]\nrest_hold_s = {ENV_REST_HOLD_S!r}\n" + extra)
     trace: list = []
     body = EnvBody(seed=0)
-    lead = round(0.1 * 50) + round(bias_s * 50)     # start-up ticks at 50 Hz
+    lead = round(ENV_REST_HOLD_S * 50) + round(ENV_BIAS_S * 50)   # start-up ticks
     res = run_firmware(firmware, cfg, body, ServoMap(CAL), range_addr=0x29, trace=trace,
                        extra_args=["--max-ticks", str(lead + actions * ticks_per_action),
                                    "--log-csv", str(tmp_path / "fw.csv")],
@@ -218,26 +227,28 @@ def sitl_env_run(firmware, policy, tmp_path, actions, extra="", bias_s=0.2):
     body.close()
     assert res["exit_code"] == 0, (tmp_path / "fw.log").read_text()[-3000:]
     fw = read_csv(tmp_path / "fw.csv")
-    # fw[i] is firmware tick i+1 and trace[i] the body after it.  The row
-    # that switches to RUN (phase 1, no decision yet) is the last start-up
-    # tick: trace[first_run] is the body the first decision sees, and
-    # trace[first_run + actions * ticks] the body after the last primitive's
-    # last tick (the trainer's x at the end of its last env.step).
-    first_run = next(i for i, r in enumerate(fw) if r["phase"] == "1")
-    assert first_run == lead - 1 and fw[first_run + 1]["decided"] == "1"
-    end = first_run + actions * ticks_per_action
-    assert fw[end]["phase"] == "1"
-    dist = trace[end]["x"] - trace[first_run]["x"]
-    return res, trace, fw, first_run, dist
+    # fw[i] is firmware tick i, run after the bridge's TICK i+1; trace[i] is
+    # the body after that TICK, so tick i sees trace[i].  The first decision
+    # (tick `lead`) sees trace[lead]; the last primitive's last tick moves
+    # the body to trace[lead + actions * ticks], where the trainer's last
+    # env.step reads its x.  (A row logs the phase after its tick: the last
+    # start-up tick's row already says RUN.)
+    first = lead
+    assert fw[first - 2]["phase"] == "0" and fw[first - 1]["decided"] == "0"
+    assert fw[first]["decided"] == "1"
+    end = first + actions * ticks_per_action
+    assert fw[end - 1]["phase"] == "1"
+    dist = trace[end]["x"] - trace[first]["x"]
+    return res, trace, fw, first, dist
 
 
 def test_sitl_runs_trained_policy(firmware, trained, robot, tmp_path):
     """The firmware binary runs a trainer policy on the simulated robot in
     lockstep: every decision made, never a joint beyond its limits, no
-    fall, forward walking (the fixture policy walks ~0.12 m/s in
-    `trainer evaluate`: > 0.5 m in 200 primitives = 16 s), rest pose then
-    PWM off at the end."""
-    res, trace, fw, first_run, dist = sitl_env_run(firmware, trained, tmp_path, 200)
+    fall, forward walking (the fixture policies walk ~0.1 m/s in `trainer
+    evaluate`: > 0.5 m in 200 primitives = 16 s), rest pose then PWM off
+    at the end."""
+    res, trace, fw, first, dist = sitl_env_run(firmware, trained, tmp_path, 200)
     decided = [r for r in fw if r["decided"] == "1"]
     assert len(decided) == 200
     assert not any(r["fell"] for r in trace), "the robot fell in SITL"
@@ -249,36 +260,61 @@ def test_sitl_runs_trained_policy(firmware, trained, robot, tmp_path):
     assert dist > 0.5, f"the firmware did not walk the robot forward: {dist:.3f} m in 16 s"
 
 
-# Start-up lengths of the SITL ensemble (gyro bias time, s): 16..23 ticks at
-# rest before the first decision.
-ENSEMBLE_BIAS_S = tuple(0.2 + 0.02 * k for k in range(8))
+def trainer_episode(policy: Path, max_actions: int = 300):
+    """The trainer's own episode loop (trainer.quadruped.run_episode, the
+    settings of policy.ini, env seed 0, no noise): the primitive and state
+    key of every decision, the observation each decision saw, and the
+    targets the env sent its servos at each step (on the PCA9685's grid,
+    before the servos' dead band)."""
+    from trainer.evaluate import load_agent
+    from trainer.quadruped import Task, default_settings, run_episode
+    from sim.quadruped.robot import load_robot
+    from sim.quadruped.task import read_task_ini
+    settings = policy.parent / "policy.ini"
+    agent, algo = load_agent(policy)
+    sensing, prims, extra = read_task_ini(settings, load_robot())
+    tr = extra.get("trainer", {})
+    s = default_settings(algo=algo, primitives=prims.name, max_actions=max_actions,
+                         progress_source="range", imu_noise=0.0, seed=0,
+                         sensors=tr.get("sensors", "ideal"),
+                         servo_calibration=tr.get("servo_calibration", "none"))
+    s["ticks"] = prims.ticks
+    task = Task(s)
+    obs_rows, sent = [], []
+    env_step, env_reset = task.env.step, task.env.reset
+
+    def reset(**kw):
+        obs, info = env_reset(**kw)
+        obs_rows.append(obs.copy())
+        return obs, info
+
+    def step(a):
+        out = env_step(a)
+        obs_rows.append(out[0].copy())
+        env = task.env
+        clipped = np.clip(np.asarray(a, dtype=float), env._lower, env._upper).tolist()
+        sent.append(env._pwm.quantize(clipped) if env._pwm else clipped)
+        return out
+
+    task.env.reset, task.env.step = reset, step
+    rec = RecordingAgent(agent)
+    row = run_episode(task, rec, algo, env_seed=0)
+    task.close()
+    return rec, obs_rows, sent, row
 
 
-@pytest.mark.xfail(reason="measured 2026-12-14 (nl-seed0..17, 17 walking policies, "
-                          "evaluate always 1.00-1.04 m): one SITL run per policy gives "
-                          "0.29..1.24x the evaluate distance, mean 0.81x (95% CI "
-                          "0.68..0.95), 3 of 17 within 5%; ensemble of 8 start-up lengths: "
-                          "nl-seed0 0.96x, nl-seed1 1.13x, nl-seed2 0.58x.  Causes (the "
-                          "trainer's loop replayed on the same env with one firmware "
-                          "difference at a time, mean over the 17): the firmware's Mahony "
-                          "attitude (2-6 deg rms from the env's true attitude) 0.84x; the "
-                          "PCA9685's 12-bit targets (0.0077 rad steps) 0.85x; the 0.3 s "
-                          "start-up rest 0.98x (sd 0.12: the gaits are chaotic).  Parity "
-                          "needs policies trained on those (env quantizing like the PCA9685, "
-                          "trainer sensing through an attitude filter): quadruped owner",
-                   strict=False)
 def test_sitl_walk_matches_evaluate(firmware, tmp_path):
     """Firmware in SITL vs `trainer evaluate`, same policy, same env seed and
-    initial state (the env's reset), same number of primitives.
+    initial state, same number of primitives: distance and speed within 5%,
+    no falls, for each fixture policy ($NEEDSBOT_SITL_POLICY: that one).
 
-    A single run is chaotic: holding the rest pose 0.3 s longer before the
-    first decision changes these learnt gaits' distance by up to +-30% even
-    in the trainer's own loop.  So, per policy, the firmware's distance and
-    speed are the mean over SITL runs that differ only in the start-up
-    length (ENSEMBLE_BIAS_S), against evaluate's (deterministic: no IMU
-    noise); each within 5%, for each of the fixture policies
-    ($NEEDSBOT_SITL_POLICY: that one only).  No falls on either side, and
-    evaluate must walk (> 0.2 m)."""
+    The trainer's env runs the firmware's sensing and actuation code paths
+    (shared/nl_imu.c on MPU counts, the start-up, VL53L0X millimetres, the
+    PCA9685's steps), so beyond the 5% the test checks where a difference
+    would come from: every decision the same primitive and state key, the
+    attitude the firmware logged at each decision the trainer's (to the
+    CSV's 1e-6), and the servo targets the bridge decoded from the
+    firmware's pulses the env's own quantised ones."""
     from trainer.evaluate import evaluate
     if os.environ.get("NEEDSBOT_SITL_POLICY"):
         policies = [Path(os.environ["NEEDSBOT_SITL_POLICY"]).resolve()]
@@ -292,28 +328,43 @@ def test_sitl_walk_matches_evaluate(firmware, tmp_path):
                       plot=False, progress=False)
         e0 = ev["per_episode"][0]
         actions = int(e0["actions"])
-        t = actions * read_task_ticks(policy.parent / "policy.ini") / 50.0
+        ticks = read_task_ticks(policy.parent / "policy.ini")
+        t = actions * ticks / 50.0
         assert abs(t - e0["time_s"]) < 1e-6
-        dists, fell = [], False
-        for bias_s in ENSEMBLE_BIAS_S:
-            res, trace, fw, first_run, dist = sitl_env_run(firmware, policy, out, actions,
-                                                           bias_s=bias_s)
-            dists.append(dist)
-            fell = fell or any(r["fell"] for r in trace)
-        mean = sum(dists) / len(dists)
+        res, trace, fw, first, dist = sitl_env_run(firmware, policy, out, actions)
+        fell = any(r["fell"] for r in trace[:first + actions * ticks + 1])
         summary[policy.parent.name] = {
             "evaluate": {"distance_m": e0["distance_m"], "time_s": e0["time_s"],
                          "speed_m_s": e0["speed_m_s"], "fell": bool(e0["fell"])},
-            "sitl": {"distance_m": mean, "time_s": t, "speed_m_s": mean / t, "fell": fell,
-                     "runs_m": dists},
-            "distance_ratio": mean / e0["distance_m"]}
+            "sitl": {"distance_m": dist, "time_s": t, "speed_m_s": dist / t, "fell": fell},
+            "distance_ratio": dist / e0["distance_m"]}
+
+        # where a difference would come from, decision by decision
+        rec, obs_rows, sent, _ = trainer_episode(policy)
+        assert len(rec.prims) == actions
+        dec = [r for r in fw if r["decided"] == "1"][:actions]
+        fw_prims = [int(r["prim"]) for r in dec]
+        diff = next((i for i in range(actions) if fw_prims[i] != rec.prims[i]), None)
+        assert diff is None, (f"{policy.parent.name}: decision {diff} of {actions} differs: "
+                              f"firmware {fw_prims[diff]}, trainer {rec.prims[diff]}")
+        assert [int(r["key"]) for r in dec] == rec.keys
+        for i, r in enumerate(dec):
+            o = obs_rows[i]
+            assert abs(float(r["roll"]) - o[0]) < 1.5e-6 and \
+                abs(float(r["pitch"]) - o[1]) < 1.5e-6, (policy.parent.name, i, r, o[:2])
+        # the targets the servos got during primitive k: the trainer's env
+        # sent sent[k]; the bridge decoded the pulses the firmware wrote on
+        # decision k's tick at the next TICK, trace[first + 1 + k * ticks]
+        for k in range(actions):
+            q = trace[first + 1 + k * ticks]
+            assert [q[f"q{j}"] for j in range(12)] == pytest.approx(sent[k], abs=1e-12), k
     (tmp_path / "compare.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps(summary))
     for name, c in summary.items():
         e, f = c["evaluate"], c["sitl"]
         assert not e["fell"] and not f["fell"], (name, c)
         assert e["distance_m"] > 0.2, f"{name}: the trained policy does not walk: {c}"
-    bad = {name: round(c["distance_ratio"], 3) for name, c in summary.items()
+    bad = {name: round(c["distance_ratio"], 4) for name, c in summary.items()
            if abs(c["sitl"]["distance_m"] - c["evaluate"]["distance_m"])
            > 0.05 * abs(c["evaluate"]["distance_m"])
            or abs(c["sitl"]["speed_m_s"] - c["evaluate"]["speed_m_s"])
@@ -356,34 +407,8 @@ class RecordingAgent:
 
 
 def test_golden_trace_same_decisions(firmware, trained, tmp_path):
-    from trainer.evaluate import load_agent
-    from trainer.quadruped import Task, default_settings, run_episode
-    from sim.quadruped.robot import load_robot
-    from sim.quadruped.task import read_task_ini
+    rec, obs_rows, _, _ = trainer_episode(trained)
     settings = trained.parent / "policy.ini"
-    agent, algo = load_agent(trained)
-    sensing, prims, extra = read_task_ini(settings, load_robot())
-    s = default_settings(algo=algo, primitives=prims.name, max_actions=300,
-                         progress_source="range", imu_noise=0.0, seed=0)
-    s["ticks"] = prims.ticks
-    task = Task(s)
-    obs_rows = []
-    env_step, env_reset = task.env.step, task.env.reset
-
-    def reset(**kw):
-        obs, info = env_reset(**kw)
-        obs_rows.append(obs.copy())
-        return obs, info
-
-    def step(a):
-        out = env_step(a)
-        obs_rows.append(out[0].copy())
-        return out
-
-    task.env.reset, task.env.step = reset, step
-    rec = RecordingAgent(agent)
-    run_episode(task, rec, algo, env_seed=0)
-    task.close()
     n = len(rec.prims)
     assert n >= 50
     replay = tmp_path / "obs.csv"

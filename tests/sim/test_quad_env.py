@@ -10,6 +10,9 @@ from gymnasium.utils.env_checker import check_env
 import sim.quadruped  # noqa: F401  (registers the env)
 from sim.quadruped.env import OBS_FIELDS, OBS_PROGRESS, OBS_RANGE, OBS_TARGETS, QuadrupedEnv
 from sim.quadruped.task import PrimitiveSet, Sensing, read_task_ini, write_task_ini
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +50,10 @@ def test_stands_still(env):
     for _ in range(100):
         obs, r, term, trunc, info = env.step(env.robot.rest)
     assert not term
-    assert abs(info["x"]) < 0.005 and abs(obs[0]) < 0.02 and abs(obs[1]) < 0.02
+    # PyBullet's contacts let the standing robot creep about 0.05 mm per
+    # 80 ms step (measured 3.4 mm in 100 steps from the settled state, 5.9
+    # mm after the firmware start-up's 1.5 s): under 1 cm in 8 s
+    assert abs(info["x"]) < 0.01 and abs(obs[0]) < 0.02 and abs(obs[1]) < 0.02
     # an accelerometer at rest reads +g on its z axis
     assert obs[7] == pytest.approx(9.81, abs=0.05)
     assert obs[OBS_RANGE] > 1.0 and abs(obs[OBS_PROGRESS]) < 0.005
@@ -74,7 +80,66 @@ def test_deadband(env):
     assert env._servo_cmd[1] == env.robot.rest[1]  # below the dead band: ignored
     t[1] += env.robot.deadband_rad
     env.step(t)
-    assert env._servo_cmd[1] == t[1]
+    # the servo is sent the PCA9685 step nearest the target
+    sent = env._pwm.quantize(t)[1]
+    assert env._servo_cmd[1] == sent and abs(sent - t[1]) < 0.0039
+
+
+def test_pwm_quantization_grid():
+    """Targets reach the servos on the PCA9685's grid: 25 MHz / 50 Hz ->
+    prescale 121, one step 1e6 * 122 / 25e6 = 4.88 us = 0.00767 rad at
+    636.6 us/rad; the nearest step, and the same for every target within
+    half a step."""
+    from sim.quadruped.robot import load_robot
+    from sim.quadruped.servo import load_quantizer
+    robot = load_robot()
+    pwm = load_quantizer(str(ROOT / "firmware" / "config" / "servo_calibration.ini"), robot)
+    assert pwm.prescale == 121
+    step = 1e6 * 122 / 25e6 / 636.6
+    qs = np.linspace(0.0, 0.5, 997)
+    out = np.array([pwm.angle(1, pwm.steps(1, q)) for q in qs])
+    assert np.max(np.abs(out - qs)) <= 0.5 * step + 1e-12
+    levels = np.unique(np.round(out, 12))
+    assert np.allclose(np.diff(levels), step, rtol=1e-9)
+    # the memoised and the array paths give the very same doubles
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        t = rng.uniform(np.array(robot.lower) - 0.2, np.array(robot.upper) + 0.2)
+        want = [pwm.angle(j, pwm.steps(j, t[j])) for j in range(12)]
+        assert pwm.quantize(t.tolist()) == want == pwm.quantize_array(t).tolist()
+        assert pwm.quantize(t.tolist()) == want
+    # mirrored servos (direction -1) and the limits: never beyond them
+    assert pwm.angle(3, pwm.steps(3, 10.0)) <= robot.upper[3] + 0.5 * step
+    with pytest.raises(ValueError, match="NaN"):
+        pwm.steps(0, float("nan"))
+
+
+def test_firmware_sensors_track_the_true_attitude():
+    """The firmware's filter (shared/nl_imu.c on simulated MPU counts)
+    against the simulator's attitude while the robot rocks: close, not
+    equal (the filter lags and takes accelerations for tilt a little)."""
+    e = QuadrupedEnv(action_ticks=1)
+    try:
+        obs, _ = e.reset(seed=0)
+        rest = np.array(e.robot.rest)
+        err = []
+        for k in range(300):
+            t = rest.copy()
+            t[[0, 6]] += 0.25 * math.sin(k * 0.08)      # left abductions
+            t[[3, 9]] += 0.25 * math.sin(k * 0.08)      # right: the body rolls
+            obs, *_ = e.step(t)
+            roll, pitch = e.true_attitude()
+            err.append((obs[0] - roll, obs[1] - pitch))
+        err = np.array(err)
+        rms = np.sqrt(np.mean(err ** 2, axis=0))
+        assert np.all(rms < 0.03), rms
+        assert np.any(np.abs(err) > 1e-5)           # it is the filter, not the truth
+        ideal = QuadrupedEnv(action_ticks=1, sensors="ideal")
+        o, _ = ideal.reset(seed=0)
+        ideal.close()
+        assert o[OBS_PROGRESS] == 0.0
+    finally:
+        e.close()
 
 
 def test_targets_clamped_and_observed(env):

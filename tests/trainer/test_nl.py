@@ -181,6 +181,21 @@ def test_cdef_mirrors_nl_h_exactly():
     assert sorted(d for d in defines if not hasattr(nl.lib, d)) == [], fix
 
 
+def test_imu_cdef_mirrors_nl_imu_h_exactly():
+    import pathlib
+    import re
+    root = pathlib.Path(__file__).resolve().parents[2]
+    h_structs, h_funcs = _declarations(root / "shared" / "nl_imu.h")
+    c_structs, c_funcs = _declarations(root / "trainer" / "cdef" / "30_imu.h")
+    fix = "update trainer/cdef/30_imu.h to match shared/nl_imu.h"
+    assert len(h_funcs) >= 6 and len(h_structs) == 2
+    assert h_funcs == c_funcs and h_structs == c_structs, fix
+    defines = set(re.findall(r"^#define (NL_\w+)", (root / "shared" / "nl_imu.h").read_text(),
+                             flags=re.M)) - {"NL_IMU_H"}
+    assert sorted(d for d in defines if not hasattr(nl.lib, d)) == [], fix
+    assert nl.lib.NL_IMU_G == 9.80665 and nl.lib.NL_ATTITUDE_KP == 2.0
+
+
 def test_state_key_is_deterministic_and_discriminates():
     a = nl.state_key([1, 2, 3])
     assert a == nl.state_key((1, 2, 3))

@@ -1,0 +1,61 @@
+/*
+ * sim_imu.h - the simulated MPU-6050: the simulator's base state as the
+ * chip's sample registers.
+ *
+ * The quadruped env calls sim_imu_sample once per 20 ms control tick with
+ * PyBullet's base state; the SITL bridge's register model encodes the same
+ * samples with sim_imu_counts.  The firmware's side of the chip (counts to
+ * SI, gyro bias, attitude) is shared/nl_imu.h.  C because it runs every
+ * tick of every episode (about 15 us less per tick than the Python it
+ * replaced); no allocation, no I/O; prefix sim_imu_.
+ *
+ * Units: m/s^2 (specific force: what an accelerometer measures, +g up
+ * when still), rad/s, s.  Body frame x forward, y left, z up.
+ */
+#ifndef SIM_IMU_H
+#define SIM_IMU_H
+
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Caller-owned state of one simulated IMU. */
+typedef struct sim_imu {
+    double gravity;            /* m/s^2 of the simulated world (9.81) */
+    double dt;                 /* s between samples (one control tick) */
+    double accel_lsb_per_g;    /* the configured ranges' sensitivities */
+    double gyro_lsb_per_dps;
+    double prev_lin[3];        /* world base velocity at the last sample */
+    double accel[3];           /* the last sample, body frame, noise added */
+    double gyro[3];
+    int16_t counts[6];         /* ... as the chip's registers: ax ay az gx gy gz */
+} sim_imu;
+
+/* Chip counts for a sample: each value times its sensitivity (accel:
+ * lsb_per_g / 9.80665 per m/s^2, gyro: lsb_per_dps * 180 / pi per rad/s),
+ * rounded to the nearest count (floor(v + 0.5)), saturated at the 16-bit
+ * limits as the chip saturates. */
+void sim_imu_counts(const double accel[3], const double gyro[3],
+                    double accel_lsb_per_g, double gyro_lsb_per_dps,
+                    int16_t counts[6]);
+
+/* Start from a world base velocity lin (m/s): the next sample's
+ * acceleration is measured against it. */
+void sim_imu_reset(sim_imu *s, const double lin[3]);
+
+/* One sample at the end of a tick.  m: PyBullet's row-major
+ * world-from-body rotation matrix (getMatrixFromQuaternion); lin, ang: the
+ * world base velocity (m/s) and angular velocity (rad/s).  accel =
+ * R^T ((lin - prev_lin) / dt + (0, 0, gravity)), gyro = R^T ang; then
+ * noise (NULL for none: accel noise[0..2] m/s^2, gyro noise[3..5] rad/s)
+ * is added and counts encoded; prev_lin becomes lin. */
+void sim_imu_sample(sim_imu *s, const double m[9], const double lin[3],
+                    const double ang[3], const double *noise);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SIM_IMU_H */
