@@ -12,7 +12,8 @@
 # Overridable: TRAIN_EPISODES (200), TRAIN_SEED (0), TRAIN_PRIMITIVES (leg),
 # TRAIN_ALGO (nl), EVAL_EPISODES (20), RUN_DIR (runs/<timestamp>).
 
-.PHONY: train test-quadruped test-quadruped-c test-quadruped-py bench-quadruped
+.PHONY: train test-quadruped test-quadruped-c test-quadruped-py test-quadruped-imu-trace \
+        bench-quadruped
 
 TEST_TARGETS += test-quadruped
 BENCH_TARGETS += bench-quadruped
@@ -59,8 +60,35 @@ $(QUAD_BUILD)/armhf/test_nl_quad: $(QUAD_DEPS)
 	arm-linux-gnueabihf-gcc $(QUAD_CFLAGS) -idirafter /usr/include $(OPT) $(QUAD_TEST_SRC) \
 	  $(QUAD_SRCS) -L/usr/lib/arm-linux-gnueabihf -lcmocka -linih -lm -o $@
 
+# The IMU front end's trace (tests/shared/quad/trace_imu.c): identical on
+# the three targets.
+IMU_TRACE_DEPS := tests/shared/quad/trace_imu.c shared/nl_imu.c shared/nl_imu.h
+$(QUAD_BUILD)/trace_imu: $(IMU_TRACE_DEPS)
+	@mkdir -p $(@D)
+	$(CC) $(QUAD_CFLAGS) $(OPT) tests/shared/quad/trace_imu.c shared/nl_imu.c -lm -o $@
+$(QUAD_BUILD)/aarch64/trace_imu: $(IMU_TRACE_DEPS)
+	@mkdir -p $(@D)
+	aarch64-linux-gnu-gcc $(QUAD_CFLAGS) $(OPT) tests/shared/quad/trace_imu.c shared/nl_imu.c \
+	  -lm -o $@
+$(QUAD_BUILD)/armhf/trace_imu: $(IMU_TRACE_DEPS)
+	@mkdir -p $(@D)
+	arm-linux-gnueabihf-gcc $(QUAD_CFLAGS) $(OPT) tests/shared/quad/trace_imu.c shared/nl_imu.c \
+	  -lm -o $@
+
+test-quadruped-imu-trace: $(QUAD_BUILD)/trace_imu $(QUAD_BUILD)/aarch64/trace_imu \
+                          $(QUAD_BUILD)/armhf/trace_imu
+	$(QUAD_BUILD)/trace_imu > $(QUAD_BUILD)/trace_imu.x86_64.txt
+	qemu-aarch64 -L /usr/aarch64-linux-gnu $(QUAD_BUILD)/aarch64/trace_imu \
+	  > $(QUAD_BUILD)/trace_imu.aarch64.txt
+	qemu-arm -L /usr/arm-linux-gnueabihf $(QUAD_BUILD)/armhf/trace_imu \
+	  > $(QUAD_BUILD)/trace_imu.armhf.txt
+	diff -q $(QUAD_BUILD)/trace_imu.x86_64.txt $(QUAD_BUILD)/trace_imu.aarch64.txt
+	diff -q $(QUAD_BUILD)/trace_imu.x86_64.txt $(QUAD_BUILD)/trace_imu.armhf.txt
+	@echo "IMU trace: $$(wc -l < $(QUAD_BUILD)/trace_imu.x86_64.txt) lines identical on x86-64, aarch64, armhf"
+
 test-quadruped-c: $(QUAD_BUILD)/test_nl_quad $(QUAD_BUILD)/asan/test_nl_quad \
-                  $(QUAD_BUILD)/aarch64/test_nl_quad $(QUAD_BUILD)/armhf/test_nl_quad
+                  $(QUAD_BUILD)/aarch64/test_nl_quad $(QUAD_BUILD)/armhf/test_nl_quad \
+                  test-quadruped-imu-trace
 	$(QUAD_BUILD)/test_nl_quad
 	ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 $(QUAD_BUILD)/asan/test_nl_quad
 	qemu-aarch64 -L /usr/aarch64-linux-gnu -E LD_LIBRARY_PATH=/usr/lib/aarch64-linux-gnu \
