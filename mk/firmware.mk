@@ -106,7 +106,9 @@ test-firmware-deploy: $(FW_BUILD)/host/needsbot $(FW_BUILD)/aarch64/needsbot tes
 
 # SITL needs the project's venv (pybullet, the trainer); the C unit tests
 # first, for their fixture policy.
-test-firmware-sitl: $(FW_BUILD)/host/needsbot $(VENV)/.built test-firmware-unit
+# SITL also runs the Pi binaries (aarch64, armhf) under qemu-user.
+test-firmware-sitl: $(FW_BUILD)/host/needsbot $(FW_BUILD)/aarch64/needsbot \
+                    $(FW_BUILD)/armhf/needsbot $(VENV)/.built test-firmware-unit
 	$(PY) -m pytest -rxs tests/firmware
 
 test-firmware: test-firmware-unit test-firmware-asan test-firmware-cross test-firmware-deploy test-firmware-sitl

@@ -226,9 +226,20 @@ def write_gif(frames: List[np.ndarray], path: Path, fps: int = 10) -> None:
     imageio.mimsave(path, [np.asarray(f) for f in frames], duration=1.0 / fps, loop=0)
 
 
+#: below this greedy speed (m/s) a policy is reported as not walking forward
+WALKS_MIN_SPEED = 0.02
+
+
 def format_summary(s: Dict[str, Any]) -> str:
     def f(key, digits=3):
         return ex.fmt_ci(s[key], digits)
+    speed = (s.get("speed_m_s") or {}).get("mean")
+    note = []
+    if speed is not None and speed < WALKS_MIN_SPEED:
+        note = [f"  note: this policy does not walk forward greedily ({speed:+.3f} m/s): the "
+                f"learner can end its training in a loop of behaviours that stalls or walks "
+                f"backward (docs/results/quadruped/README.md says how often); train another "
+                f"seed (make train TRAIN_SEED=1) or for more episodes"]
     return "\n".join([
         f"evaluation of {s['policy']} ({s['algo']}, {s['primitive_set']} primitives), "
         f"{s['episodes']} episodes, exploration 0:",
@@ -241,7 +252,7 @@ def format_summary(s: Dict[str, Any]) -> str:
         f"  pitch amplitude    {f('pitch_amp_deg', 2)} deg",
         f"  height swing       {f('height_swing_mm', 1)} mm",
         f"  gait frequency     {f('gait_hz', 2)} Hz   (paper: 8 cycles in 3 s = 2.7 Hz)",
-    ])
+    ] + note)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

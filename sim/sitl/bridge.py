@@ -416,10 +416,12 @@ class Bridge:
 def run_firmware(firmware: os.PathLike, config: os.PathLike, body, servo_map: ServoMap,
                  extra_args: Sequence[str] = (), range_addr: Optional[int] = None,
                  trace: Optional[list] = None, log_path: Optional[os.PathLike] = None,
-                 timeout_s: float = 600.0) -> Dict[str, object]:
+                 timeout_s: float = 600.0, runner: Sequence[str] = ()) -> Dict[str, object]:
     """Start the firmware on the stdio bus, serve it until it ends; returns
-    its exit code, the bridge's tick count and BYE reason."""
-    cmd = [str(firmware), "--config", str(config), "--bus", "stdio", *extra_args]
+    its exit code, the bridge's tick count and BYE reason.  runner: a
+    command prefix, e.g. ("qemu-aarch64", "-L", "/usr/aarch64-linux-gnu")
+    for a Pi binary on this machine."""
+    cmd = [*runner, str(firmware), "--config", str(config), "--bus", "stdio", *extra_args]
     log = open(log_path, "wb") if log_path else subprocess.DEVNULL
     try:
         proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
@@ -469,6 +471,9 @@ def main(argv=None) -> int:
                    help="emulate the VL53L0X even if the config's [bus] range_sensor is none")
     p.add_argument("--trace", default=None, help="CSV of the body's ground truth per tick")
     p.add_argument("--log", default=None, help="file for the firmware's log (stderr)")
+    p.add_argument("--runner", default="",
+                   help="command prefix for the binary, e.g. 'qemu-aarch64 -L "
+                        "/usr/aarch64-linux-gnu' to run the Pi build here")
     p.add_argument("firmware_args", nargs="*", help="extra firmware arguments (after --)")
     a = p.parse_args(argv)
     cfg = configparser.ConfigParser(interpolation=None, inline_comment_prefixes=(";",))
@@ -490,7 +495,8 @@ def main(argv=None) -> int:
     range_addr = int(cfg.get("bus", "range_address", fallback="0x29"), 0)
     res = run_firmware(a.firmware, a.config, body, servo_map, a.firmware_args,
                        range_addr=range_addr if want_range else None,
-                       trace=rows if a.trace else None, log_path=a.log)
+                       trace=rows if a.trace else None, log_path=a.log,
+                       runner=a.runner.split())
     if a.trace:
         write_trace(rows, a.trace)
     t = body.truth()

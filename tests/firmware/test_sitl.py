@@ -207,7 +207,7 @@ def test_bridge_rejects_other_protocol_version():
 ENV_REST_HOLD_S, ENV_BIAS_S = 0.5, 1.0
 
 
-def sitl_env_run(firmware, policy, tmp_path, actions, extra=""):
+def sitl_env_run(firmware, policy, tmp_path, actions, extra="", runner=()):
     """The firmware on the PyBullet robot for `actions` primitives after
     its start-up (rest hold + gyro bias at rest, as the env's reset runs
     it); returns (result, bridge trace, firmware CSV rows, index of the
@@ -223,7 +223,7 @@ def sitl_env_run(firmware, policy, tmp_path, actions, extra=""):
     res = run_firmware(firmware, cfg, body, ServoMap(CAL), range_addr=0x29, trace=trace,
                        extra_args=["--max-ticks", str(lead + actions * ticks_per_action),
                                    "--log-csv", str(tmp_path / "fw.csv")],
-                       log_path=tmp_path / "fw.log")
+                       log_path=tmp_path / "fw.log", runner=runner)
     body.close()
     assert res["exit_code"] == 0, (tmp_path / "fw.log").read_text()[-3000:]
     fw = read_csv(tmp_path / "fw.csv")
@@ -370,6 +370,36 @@ def test_sitl_walk_matches_evaluate(firmware, tmp_path):
            or abs(c["sitl"]["speed_m_s"] - c["evaluate"]["speed_m_s"])
            > 0.05 * abs(c["evaluate"]["speed_m_s"])}
     assert not bad, f"SITL/evaluate distance beyond 5%: {bad}; {summary}"
+
+
+# The Pi binaries under qemu-user (no threads in the firmware: its stdio
+# pipe bus runs under qemu, unlike the unit tests' threaded bridge).
+CROSS = {
+    "aarch64": ("qemu-aarch64", "-L", "/usr/aarch64-linux-gnu"),
+    "armhf": ("qemu-arm", "-L", "/usr/arm-linux-gnueabihf"),
+}
+
+
+@pytest.mark.parametrize("arch", sorted(CROSS))
+def test_sitl_pi_binary_walks_like_the_host_binary(firmware, trained, tmp_path, arch):
+    """The binary `make flash` installs, for each Pi architecture, run under
+    qemu-user on the PyBullet robot: the same log (attitude, progress, x,
+    state keys, primitives, tick by tick) and the same distance as the host
+    build, so the Pi runs the decisions the trainer made."""
+    binary = ROOT / "build" / "firmware" / arch / "needsbot"
+    assert binary.exists(), f"build it first: make firmware-{arch}"
+    actions = 60
+    runs = {}
+    for name, fw, runner in (("host", firmware, ()), (arch, binary, CROSS[arch])):
+        out = tmp_path / name
+        out.mkdir()
+        runs[name] = sitl_env_run(fw, trained, out, actions, runner=runner)
+    _, _, fw_host, first, d_host = runs["host"]
+    _, _, fw_pi, _, d_pi = runs[arch]
+    assert d_pi == d_host and d_host > 0.2
+    cols = ("tick", "phase", "roll", "pitch", "rate_x", "rate_y", "rate_z", "progress_m",
+            "x0", "x1", "key", "prim", "decided")
+    assert [[r[c] for c in cols] for r in fw_pi] == [[r[c] for c in cols] for r in fw_host]
 
 
 def read_task_ticks(path: Path) -> int:
