@@ -9,7 +9,7 @@
 #                         armhf under qemu) + pytest of env, URDF, trainer
 #   make bench-quadruped  env + agent step vs bare PyBullet, reset time
 #
-# Overridable: TRAIN_EPISODES (200), TRAIN_SEED (0), TRAIN_PRIMITIVES (leg),
+# Overridable: TRAIN_EPISODES (200), TRAIN_SEED (1), TRAIN_PRIMITIVES (leg),
 # TRAIN_ALGO (nl), EVAL_EPISODES (20), RUN_DIR (runs/<timestamp>).
 
 .PHONY: train test-quadruped test-quadruped-c test-quadruped-py test-quadruped-imu-trace \
@@ -25,7 +25,11 @@ QUAD_DEPS := $(QUAD_TEST_SRC) $(QUAD_SRCS) shared/nl_quad.h
 QUAD_CFLAGS := $(NL_CFLAGS) -Ishared
 
 TRAIN_EPISODES ?= 200
-TRAIN_SEED ?= 0
+# Seed 1, not 0: in the 20-seed results (docs/results/quadruped) 3 of 20
+# needs-learning seeds, seed 0 among them, end training in a loop of
+# behaviours whose greedy gait stalls or walks backward; seed 1 is the
+# first that walks forward (0.099 m/s).  Every seed is in the results.
+TRAIN_SEED ?= 1
 TRAIN_PRIMITIVES ?= leg
 TRAIN_ALGO ?= nl
 EVAL_EPISODES ?= 20

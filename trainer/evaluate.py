@@ -239,7 +239,7 @@ def format_summary(s: Dict[str, Any]) -> str:
         note = [f"  note: this policy does not walk forward greedily ({speed:+.3f} m/s): the "
                 f"learner can end its training in a loop of behaviours that stalls or walks "
                 f"backward (docs/results/quadruped/README.md says how often); train another "
-                f"seed (make train TRAIN_SEED=1) or for more episodes"]
+                f"seed (make train TRAIN_SEED=N) or for more episodes"]
     return "\n".join([
         f"evaluation of {s['policy']} ({s['algo']}, {s['primitive_set']} primitives), "
         f"{s['episodes']} episodes, exploration 0:",

@@ -275,10 +275,14 @@ class QuadrupedEnv(gym.Env):
     def _range(self, pos, m):
         """Forward range sensor reading along its beam (m), range_max if
         nothing is hit."""
-        d, sb, n = self._ray_dir, self._ray_start, self._ray_len
-        start = [pos[i] + m[3 * i] * sb[0] + m[3 * i + 2] * sb[2] for i in range(3)]
-        end = [start[i] + n * (m[3 * i] * d[0] + m[3 * i + 2] * d[2]) for i in range(3)]
-        hit = self._c_ray(start, end)[0]
+        (d0, _, d2), (s0, _, s2), n = self._ray_dir, self._ray_start, self._ray_len
+        # start_i = pos_i + R_i0 s0 + R_i2 s2; end_i = start_i + n (R_i0 d0 + R_i2 d2)
+        x = pos[0] + m[0] * s0 + m[2] * s2
+        y = pos[1] + m[3] * s0 + m[5] * s2
+        z = pos[2] + m[6] * s0 + m[8] * s2
+        hit = self._c_ray((x, y, z), (x + n * (m[0] * d0 + m[2] * d2),
+                                      y + n * (m[3] * d0 + m[5] * d2),
+                                      z + n * (m[6] * d0 + m[8] * d2)))[0]
         if hit[0] == self._wall:
             return hit[2] * n
         return self._range_max
@@ -342,11 +346,8 @@ class QuadrupedEnv(gym.Env):
         """The observation from the front end's state after this tick."""
         obs = self._obs
         att = self._imu.att
-        obs[OBS_ROLL] = att.roll
-        obs[OBS_PITCH] = att.pitch
-        for i in range(3):
-            obs[2 + i] = att.rate[i]
-            obs[5 + i] = self._imu.accel[i]
+        rate, acc = att.rate, self._imu.accel
+        obs[:8] = (att.roll, att.pitch, rate[0], rate[1], rate[2], acc[0], acc[1], acc[2])
         mm = vl53l0x_mm(self._range_reading(pos, m))
         obs[OBS_RANGE] = mm / 1000.0
         if self.progress_source == "range":

@@ -122,3 +122,16 @@ def test_compare_smoke(tmp_path):
                          "2", "--max-actions", "25", "--eval-episodes", "1", "--out", str(out),
                          "--no-progress", "--no-gif"]) == 0
     assert (out / "runs" / "nl-seed0" / "policy.nlp").stat().st_mtime_ns == mtime
+
+
+def test_evaluate_summary_says_when_a_policy_does_not_walk_forward():
+    from trainer.evaluate import format_summary
+    keys = ("speed_m_s", "drift_mm_per_175mm", "final_lateral_pct", "roll_amp_deg",
+            "pitch_amp_deg", "height_swing_mm", "gait_hz")
+    base = {"policy": "p.nlp", "algo": "nl", "primitive_set": "leg", "episodes": 2,
+            "successes": 0, "falls": 0}
+    walking = dict(base, **{k: {"mean": 0.1, "n": 2} for k in keys})
+    backward = dict(walking, speed_m_s={"mean": -0.019, "n": 2})
+    assert "note:" not in format_summary(walking)
+    text = format_summary(backward)
+    assert "does not walk forward" in text and "-0.019" in text and "TRAIN_SEED=N" in text
