@@ -31,7 +31,6 @@ changed.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -98,7 +97,6 @@ def episode_metrics(rec: np.ndarray, row: Dict[str, Any]) -> Dict[str, Any]:
     settle = t >= 1.0
     if settle.sum() < 4:
         settle = np.ones_like(t, bool)
-    before = x <= DRIFT_WINDOW_M
     reached = bool((x >= DRIFT_WINDOW_M).any())
     if reached:
         end = int(np.argmax(x >= DRIFT_WINDOW_M))

@@ -32,8 +32,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -42,7 +40,7 @@ from typing import Any, Dict, List, Optional, Sequence
 import numpy as np
 
 from trainer import experiment as ex
-from trainer.nl import NeedsAgent, NeedsParams, QAgent, QLParams, PolicyError
+from trainer.nl import NeedsAgent, NeedsParams, QAgent, QLParams
 from trainer._nl import ffi, lib
 
 GOAL_M = 1.0
