@@ -250,3 +250,57 @@ def test_open_loop_trot_walks():
         assert obs[OBS_PROGRESS] == pytest.approx(info["x"], abs=0.03)  # range sensor agrees
     finally:
         e.close()
+
+
+def test_bad_sensor_options_refused():
+    with pytest.raises(ValueError, match="sensors 'exact'"):
+        QuadrupedEnv(sensors="exact")
+    with pytest.raises(ValueError, match="rest_hold_s and bias_s"):
+        QuadrupedEnv(bias_s=-1.0)
+    with pytest.raises(ValueError, match="accel_range_g 3"):
+        QuadrupedEnv(accel_range_g=3)
+    with pytest.raises(ValueError, match="gyro_range_dps 400"):
+        QuadrupedEnv(gyro_range_dps=400)
+
+
+def test_bad_servo_calibration_named(tmp_path):
+    from sim.quadruped.servo import ServoCalibration
+    with pytest.raises(FileNotFoundError, match="servo calibration not found; fix"):
+        ServoCalibration(tmp_path / "missing.ini")
+    good = (ROOT / "firmware" / "config" / "servo_calibration.ini").read_text()
+    no_knee = tmp_path / "no_knee.ini"
+    no_knee.write_text(good.replace("[servo.rr_knee]", "[servo.rr_kne]"))
+    with pytest.raises(ValueError, match=r"no \[servo.rr_knee\] section"):
+        ServoCalibration(no_knee)
+    bad_num = tmp_path / "bad_num.ini"
+    bad_num.write_text(good.replace("us_per_rad = 636.6", "us_per_rad = fast", 1))
+    with pytest.raises(ValueError, match=r"\[servo.fl_abd\].*fix: channel, center_us"):
+        ServoCalibration(bad_num)
+    with pytest.raises(FileNotFoundError):
+        QuadrupedEnv(servo_calibration=str(tmp_path / "missing.ini"))
+
+
+def test_imu_front_end_bias_only_when_still():
+    """shared/nl_imu.c through the front end: a still robot's mean gyro
+    becomes the bias (later samples read ~0), a moving one's does not."""
+    from sim.quadruped.imu import ImuFrontEnd, mpu_counts
+    f = ImuFrontEnd()
+    level, drift = (0.0, 0.0, 9.81), (0.02, -0.01, 0.005)
+    for _ in range(50):
+        f.sample(mpu_counts(level, drift, f.accel_lsb, f.gyro_lsb))
+        f.add_bias()
+    assert f.finish_bias()
+    assert f.bias == pytest.approx(drift, abs=3e-4)          # one count at 500 dps
+    f.sample(mpu_counts(level, drift, f.accel_lsb, f.gyro_lsb))
+    assert max(abs(f.gyro[i]) for i in range(3)) < 3e-4
+    g = ImuFrontEnd()
+    for i in range(50):
+        g.sample(mpu_counts(level, (0.5 if i % 2 else -0.5, 0, 0), g.accel_lsb, g.gyro_lsb))
+        g.add_bias()
+    assert not g.finish_bias() and g.bias == (0.0, 0.0, 0.0)
+    # the filter starts from the accelerometer: tilted 0.2 rad in roll
+    g.restart_filter()
+    g.sample(mpu_counts((0.0, 9.81 * math.sin(0.2), 9.81 * math.cos(0.2)), (0, 0, 0),
+                        g.accel_lsb, g.gyro_lsb))
+    g.update()
+    assert g.att.roll == pytest.approx(0.2, abs=1e-3) and abs(g.att.pitch) < 1e-3

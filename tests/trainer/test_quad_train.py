@@ -135,3 +135,14 @@ def test_evaluate_summary_says_when_a_policy_does_not_walk_forward():
     assert "note:" not in format_summary(walking)
     text = format_summary(backward)
     assert "does not walk forward" in text and "-0.019" in text and "TRAIN_SEED=N" in text
+
+
+def test_bad_sensor_model_settings_named():
+    from trainer.quadruped import default_settings, validate_settings
+    with pytest.raises(ValueError, match="--sensors 'exact': choose firmware or ideal"):
+        validate_settings(default_settings(sensors="exact"))
+    with pytest.raises(ValueError, match="--servo-calibration .*no such file.*'default' or "
+                                         "'none'"):
+        validate_settings(default_settings(servo_calibration="/nonexistent/cal.ini"))
+    validate_settings(default_settings(servo_calibration="none", sensors="ideal"))
+    validate_settings(default_settings())
