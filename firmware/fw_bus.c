@@ -100,7 +100,7 @@ void fw_bus_bridge_problem(const fw_bus *b, int rc, char *out, size_t n)
     if (rc == -ETIMEDOUT)
         snprintf(out, n, "the bridge on %s did not answer within %g s (it "
                  "went silent without closing the connection); fix: check "
-                 "that the bridge process (python -m sim.sitl.bridge) is "
+                 "that the bridge process (needsbot sitl) is "
                  "running and not stuck, then start both again",
                  name, i2c_pipe_timeout(&b->bus) / 1000.0);
     else if (rc == -EPIPE)

@@ -24,5 +24,5 @@ void fw_log(int level, const char *fmt, ...)
     if (getenv("JOURNAL_STREAM"))
         fprintf(stderr, "<%d>%s\n", level & 7, line);
     else
-        fprintf(stderr, "needsbot: %s: %s\n", names[level & 7], line);
+        fprintf(stderr, "needsbotd: %s: %s\n", names[level & 7], line);
 }

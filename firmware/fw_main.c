@@ -85,7 +85,7 @@ static void realtime_setup(int clock_mode)
 static void usage(FILE *f)
 {
     fprintf(f,
-"usage: needsbot [options]\n"
+"usage: needsbotd [options]\n"
 "\n"
 "The needsbot robot runtime: reads the IMU, runs the controller the\n"
 "trainer runs (shared/nl_ctl.c: attitude, sensing, the needs-learning\n"
@@ -125,7 +125,7 @@ static void usage(FILE *f)
 static int need_arg(int argc, char **argv, int i)
 {
     if (i + 1 >= argc) {
-        fprintf(stderr, "needsbot: %s needs a value (see --help)\n", argv[i]);
+        fprintf(stderr, "needsbotd: %s needs a value (see --help)\n", argv[i]);
         exit(2);
     }
     return i + 1;
@@ -161,12 +161,12 @@ int main(int argc, char **argv)
             if (!strcmp(m, "real")) clock_mode = FW_CLOCK_REAL;
             else if (!strcmp(m, "virtual")) clock_mode = FW_CLOCK_VIRTUAL;
             else {
-                fprintf(stderr, "needsbot: --clock %s: use real or virtual\n", m);
+                fprintf(stderr, "needsbotd: --clock %s: use real or virtual\n", m);
                 return 2;
             }
         } else if (!strcmp(a, "--max-ticks")) {
             if (fw_parse_ulong(argv[i = need_arg(argc, argv, i)], &max_ticks) < 0) {
-                fprintf(stderr, "needsbot: --max-ticks %s: not a number\n", argv[i]);
+                fprintf(stderr, "needsbotd: --max-ticks %s: not a number\n", argv[i]);
                 return 2;
             }
             have_max = 1;
@@ -181,7 +181,7 @@ int main(int argc, char **argv)
         } else if (!strcmp(a, "--quiet")) {
             fw_log_max_level = FW_LOG_WARN;
         } else {
-            fprintf(stderr, "needsbot: unknown option %s (see --help)\n", a);
+            fprintf(stderr, "needsbotd: unknown option %s (see --help)\n", a);
             return 2;
         }
     }

@@ -1,9 +1,9 @@
 # The Pi runtime (firmware/): HAL, drivers, 50 Hz loop, safety, checkpoints,
 # systemd unit, deployment; SITL bridge in sim/sitl/.
 #
-#   make firmware            build/firmware/host/needsbot (this machine)
-#   make firmware-aarch64    build/firmware/aarch64/needsbot (64-bit Pi OS)
-#   make firmware-armhf      build/firmware/armhf/needsbot (32-bit Pi OS)
+#   make firmware            build/firmware/host/needsbotd (this machine)
+#   make firmware-aarch64    build/firmware/aarch64/needsbotd (64-bit Pi OS)
+#   make firmware-armhf      build/firmware/armhf/needsbotd (32-bit Pi OS)
 #   make test-firmware       unit tests (host, ASan+UBSan, aarch64 + armhf
 #                            under qemu),
 #                            unit file, flash/install stand-in, SITL
@@ -40,12 +40,12 @@ FW_CROSS := aarch64 armhf
 # (make bench-firmware, paired runs).  IEEE results do not change:
 # -ffp-contract=off holds across units, and no flag lets GCC reassociate.
 FW_LTO := -flto=auto
-$(call C_PROGRAM,firmware,needsbot,firmware/fw_main.c $(FW_LIB_SRCS) $(SHARED_SRCS),$(FW_HDRS) $(SHARED_HDRS),$(FW_INC) $(FW_LTO),@INIH@,host $(FW_CROSS))
+$(call C_PROGRAM,firmware,needsbotd,firmware/fw_main.c $(FW_LIB_SRCS) $(SHARED_SRCS),$(FW_HDRS) $(SHARED_HDRS),$(FW_INC) $(FW_LTO),@INIH@,host $(FW_CROSS))
 $(call C_PROGRAM,firmware,test_firmware,$(FW_TEST_SRCS) $(FW_LIB_SRCS) $(SHARED_SRCS),$(FW_TEST_HDRS) $(FW_HDRS) $(SHARED_HDRS),$(FW_INC) -Itests/firmware,-lcmocka @INIH@ -pthread,$(FLAVOURS))
 
-firmware: $(FW_BUILD)/host/needsbot
-firmware-aarch64: $(FW_BUILD)/aarch64/needsbot
-firmware-armhf: $(FW_BUILD)/armhf/needsbot
+firmware: $(FW_BUILD)/host/needsbotd
+firmware-aarch64: $(FW_BUILD)/aarch64/needsbotd
+firmware-armhf: $(FW_BUILD)/armhf/needsbotd
 
 # ---- tests ---------------------------------------------------------------------
 
@@ -59,18 +59,18 @@ test-firmware-asan: $(FW_BUILD)/asan/test_firmware
 
 # Cross: the unit tests under qemu-user, then the cross-built runtime makes
 # the same decisions as the host build on the built-in emulated robot.
-test-firmware-cross: $(foreach f,$(FW_CROSS),$(FW_BUILD)/$(f)/test_firmware $(FW_BUILD)/$(f)/needsbot) \
-                     $(FW_BUILD)/host/needsbot test-firmware-unit
+test-firmware-cross: $(foreach f,$(FW_CROSS),$(FW_BUILD)/$(f)/test_firmware $(FW_BUILD)/$(f)/needsbotd) \
+                     $(FW_BUILD)/host/needsbotd test-firmware-unit
 	$(call RUN_EACH,firmware,test_firmware,$(FW_CROSS),,FW_TEST_TMP=$(FW_BUILD)/@F@/tmp)
-	$(foreach f,$(FW_CROSS),bash tests/firmware/test_cross_binary.sh "$(FLAVOUR_RUN_$(f))" $(FW_BUILD)/$(f)/needsbot &&) true
+	$(foreach f,$(FW_CROSS),bash tests/firmware/test_cross_binary.sh "$(FLAVOUR_RUN_$(f))" $(FW_BUILD)/$(f)/needsbotd &&) true
 
-test-firmware-deploy: $(FW_BUILD)/host/needsbot $(FW_BUILD)/aarch64/needsbot test-firmware-unit
+test-firmware-deploy: $(FW_BUILD)/host/needsbotd $(FW_BUILD)/aarch64/needsbotd test-firmware-unit
 	bash tests/firmware/test_deploy.sh
-	bash tests/firmware/test_signal.sh $(FW_BUILD)/host/needsbot
+	bash tests/firmware/test_signal.sh $(FW_BUILD)/host/needsbotd
 
 # SITL needs the project's venv (pybullet, the trainer) and the unit tests'
 # fixture policy; it also runs the Pi binaries under qemu-user.
-test-firmware-sitl: $(foreach f,host $(FW_CROSS),$(FW_BUILD)/$(f)/needsbot) \
+test-firmware-sitl: $(foreach f,host $(FW_CROSS),$(FW_BUILD)/$(f)/needsbotd) \
                     $(VENV)/.built test-firmware-unit
 	$(PY) -m pytest -rxs tests/firmware
 
@@ -81,10 +81,10 @@ test-firmware: test-firmware-unit test-firmware-asan test-firmware-cross test-fi
 
 # The bench reuses the unit tests' fixture config (greedy.ini); make it
 # quietly when it is missing.
-bench-firmware: $(FW_BUILD)/host/needsbot $(FW_BUILD)/host/test_firmware
+bench-firmware: $(FW_BUILD)/host/needsbotd $(FW_BUILD)/host/test_firmware
 	@test -f $(FW_BUILD)/host/tmp/greedy.ini || \
 	  $(MAKE) --no-print-directory test-firmware-unit > $(FW_BUILD)/bench-fixtures.log 2>&1
-	bash tests/firmware/bench_firmware.sh $(FW_BUILD)/host/needsbot
+	bash tests/firmware/bench_firmware.sh $(FW_BUILD)/host/needsbotd
 
 # ---- deployment ---------------------------------------------------------------------
 
@@ -95,17 +95,17 @@ PI ?=
 POLICY ?=
 SSH ?= ssh
 SCP ?= scp
-flash: $(FW_BUILD)/$(ARCH)/needsbot
+flash: $(FW_BUILD)/$(ARCH)/needsbotd
 	@test -n "$(PI)" || { echo "make flash: name the Pi, e.g. make flash PI=pi@needsbot.local" >&2; exit 2; }
 	SSH="$(SSH)" SCP="$(SCP)" bash firmware/deploy/flash.sh "$(PI)" \
-	  $(FW_BUILD)/$(ARCH)/needsbot "$(POLICY)"
+	  $(FW_BUILD)/$(ARCH)/needsbotd "$(POLICY)"
 
 # On the Pi: sudo make install [POLICY=...]; DESTDIR=/some/root stages it.
 DESTDIR ?=
 PREFIX ?= /usr/local
 SYSTEMCTL ?= systemctl
 SYSUSERS ?= systemd-sysusers
-install: $(FW_BUILD)/host/needsbot
-	bash firmware/deploy/bundle.sh $(FW_BUILD)/install-bundle $(FW_BUILD)/host/needsbot "$(POLICY)"
+install: $(FW_BUILD)/host/needsbotd
+	bash firmware/deploy/bundle.sh $(FW_BUILD)/install-bundle $(FW_BUILD)/host/needsbotd "$(POLICY)"
 	DESTDIR="$(DESTDIR)" PREFIX="$(PREFIX)" SYSTEMCTL="$(SYSTEMCTL)" SYSUSERS="$(SYSUSERS)" \
 	  bash firmware/deploy/install.sh $(FW_BUILD)/install-bundle

@@ -104,7 +104,7 @@ __all__ = ["TaskConfig", "EpisodeLog", "NativeEngine", "GymEngine", "CartPoleTas
 N_ACTIONS: int = lib.CP_N_ACTIONS
 STATE_VARS = ("x", "x_dot", "theta", "theta_dot")
 assert lib.CP_STATE_DIM == len(STATE_VARS), \
-    "trainer/cdef/10_cartpole.h assumes CP_STATE_DIM == 4"
+    "sim/native/cp_task.h's CP_STATE_DIM no longer matches STATE_VARS"
 
 # Gymnasium CartPole-v1 terminates at these (CartPoleEnv.theta_threshold_radians
 # and x_threshold; the gym engine reads them from env.unwrapped, the command

@@ -9,7 +9,7 @@ actions, fell and final_x or final_distance (others are ignored).  A folder
 without one is searched one and two levels down (a compare folder's
 ``runs/*/``) and every run found is drawn.
 
-Firmware log (``needsbot --log-csv FILE``), the columns read (others are
+Firmware log (``needsbotd --log-csv FILE``), the columns read (others are
 ignored; angles in radians as everywhere in the project):
 
     t_s (or time_s)          seconds since start

@@ -12,7 +12,7 @@ here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
 rm -rf "$out"
 mkdir -p "$out/config"
-cp "$bin" "$out/needsbot"
+cp "$bin" "$out/needsbotd"
 cp "$root"/firmware/config/needsbot.ini "$root"/shared/servo_calibration.ini \
    "$root"/shared/imu.ini "$out/config/"
 cp "$root/shared/robot.ini" "$out/robot.ini"

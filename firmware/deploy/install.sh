@@ -64,8 +64,8 @@ fi
 
 install -d "$DESTDIR$PREFIX/bin" "$DESTDIR$SYSCONFDIR" "$DESTDIR$UNITDIR"
 install -d -m 0750 "$DESTDIR$STATEDIR"
-install -m 0755 "$bundle/needsbot" "$DESTDIR$PREFIX/bin/needsbot"
-say "binary -> $DESTDIR$PREFIX/bin/needsbot"
+install -m 0755 "$bundle/needsbotd" "$DESTDIR$PREFIX/bin/needsbotd"
+say "binary -> $DESTDIR$PREFIX/bin/needsbotd"
 
 # The robot description is the project's: always the new one.
 install -m 0644 "$bundle/robot.ini" "$DESTDIR$SYSCONFDIR/robot.ini"

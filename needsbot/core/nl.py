@@ -47,11 +47,6 @@ KIND_QL: int = lib.NL_KIND_QL
 # (library full): its outcome goes into no M table.
 BEHAVIOUR_NONE: int = lib.NL_BEHAVIOUR_NONE
 
-# The cdef spells the NL_MAX_LEVELS-sized arrays as [4] (cffi cannot size a
-# struct field by a "..." constant); cffi checks the struct layouts against
-# nl.h at build time, this guards the constant itself.
-assert MAX_LEVELS == 4, "trainer/cdef/00_core.h assumes NL_MAX_LEVELS == 4"
-
 _STATUS_NAMES = {
     lib.NL_OK: "NL_OK", lib.NL_EINVAL: "NL_EINVAL", lib.NL_ESPACE: "NL_ESPACE",
     lib.NL_EIO: "NL_EIO", lib.NL_ETRUNC: "NL_ETRUNC", lib.NL_ECRC: "NL_ECRC",

@@ -31,7 +31,7 @@ the one the trainer's episodes run, one control tick per TICK) and
 :class:`StandInBody` (a few lines of kinematics, for protocol tests
 without physics).
 
-    needsbot sitl --firmware build/firmware/host/needsbot \\
+    needsbot sitl --firmware build/firmware/host/needsbotd \\
         --config firmware/config/sitl.ini --body env --trace trace.csv
 """
 from __future__ import annotations
@@ -323,7 +323,7 @@ def main(argv=None) -> int:
         description="Run the needsbot firmware binary against a simulated body in lockstep "
                     "(SITL): the bridge emulates the PCA9685, MPU-6050 and VL53L0X registers.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--firmware", default="build/firmware/host/needsbot",
+    p.add_argument("--firmware", default="build/firmware/host/needsbotd",
                    help="the firmware binary (make firmware)")
     p.add_argument("--config", required=True, help="the firmware's runtime config INI")
     p.add_argument("--calibration", default=None,

@@ -7,7 +7,7 @@
 # Targets: tick CPU <= 5% of the period, p99 jitter <= 1 ms, RSS constant.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-bin=${1:-build/firmware/host/needsbot}
+bin=${1:-build/firmware/host/needsbotd}
 out=build/firmware/bench
 mkdir -p "$out"
 FW_TEST_TMP=build/firmware/host/tmp build/firmware/host/test_firmware > "$out/fixtures.log" 2>&1 || {

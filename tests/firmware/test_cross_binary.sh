@@ -8,7 +8,7 @@ run=$1
 bin=$2
 arch=$(basename "$(dirname "$bin")")
 cfg=build/firmware/host/tmp/greedy.ini     # written by test-firmware-unit
-host=build/firmware/host/needsbot
+host=build/firmware/host/needsbotd
 out=build/firmware/$arch/cross-run
 mkdir -p "$out"
 [ -f "$cfg" ] || { echo "run test-firmware-unit first (it writes $cfg)" >&2; exit 1; }

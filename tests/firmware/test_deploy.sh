@@ -43,17 +43,17 @@ root1="$work/root-install"
 log1="$work/systemctl-install.log"
 make -s install DESTDIR="$root1" POLICY="$work/policy/policy.nlp" \
   SYSTEMCTL="bash $(pwd)/$here/fake_systemctl.sh $log1" SYSUSERS="$sysusers" > "$work/install.out"
-check "install: binary" test -x "$root1/usr/local/bin/needsbot"
+check "install: binary" test -x "$root1/usr/local/bin/needsbotd"
 check "install: configs" test -f "$root1/etc/needsbot/needsbot.ini" -a -f "$root1/etc/needsbot/servo_calibration.ini" -a -f "$root1/etc/needsbot/imu.ini" -a -f "$root1/etc/needsbot/robot.ini"
 check "install: policy and task settings" cmp -s "$root1/var/lib/needsbot/policy.nlp" "$policy"
 check "install: task settings" cmp -s "$root1/var/lib/needsbot/policy.ini" "$task"
-check "install: unit" grep -q "^ExecStart=/usr/local/bin/needsbot --config /etc/needsbot/needsbot.ini" "$root1/etc/systemd/system/needsbot.service"
+check "install: unit" grep -q "^ExecStart=/usr/local/bin/needsbotd --config /etc/needsbot/needsbot.ini" "$root1/etc/systemd/system/needsbot.service"
 check "install: daemon-reload, enable, restart" diff <(printf 'daemon-reload\nenable needsbot.service\nrestart needsbot.service\n') "$log1"
 # the installed binary runs with the installed files (paths moved into the root)
 sed -e "s|/etc/needsbot|$root1/etc/needsbot|g" -e "s|/var/lib/needsbot|$root1/var/lib/needsbot|g" \
   "$root1/etc/needsbot/needsbot.ini" > "$work/staged.ini"
 check "install: staged files pass --check-config" bash -c \
-  "'$root1/usr/local/bin/needsbot' --config '$work/staged.ini' --bus emu --check-config > '$work/check.out' 2>&1"
+  "'$root1/usr/local/bin/needsbotd' --config '$work/staged.ini' --bus emu --check-config > '$work/check.out' 2>&1"
 
 # 4. the service user, its groups and paths (staged root only)
 unit1="$root1/etc/systemd/system/needsbot.service"
@@ -110,7 +110,7 @@ rc=0
 ( ulimit -l 0; ulimit -r 0
   [ "$(id -u)" != 0 ] || as_user+=(--inh-caps=-all --bounding-set=-all)
   exec "${as_user[@]}" \
-    "$root1/usr/local/bin/needsbot" --config "$work/staged.ini" --bus emu --clock real \
+    "$root1/usr/local/bin/needsbotd" --config "$work/staged.ini" --bus emu --clock real \
     --max-ticks 10 --learn ) 2> "$work/as-user.log" || rc=$?
 grep -E "refused|checkpoint saved" "$work/as-user.log" | sed "s/^/  as $who: /" || true
 check "as $who without privileges: exit 0" test "$rc" -eq 0
@@ -139,7 +139,7 @@ make -s flash PI=pi@standin POLICY="$work/policy/policy.nlp" \
   REMOTE_TMP="$root2/tmp/needsbot-flash" SUDO= \
   REMOTE_ENV="DESTDIR=$root2 SYSTEMCTL='bash $(pwd)/$here/fake_systemctl.sh $log2' SYSUSERS='$sysusers'" > "$work/flash.out"
 check "flash: went through ssh to pi@standin" grep -q "^pi@standin " "$work/ssh.log"
-check "flash: aarch64 binary installed" bash -c "od -An -tx1 -j18 -N2 '$root2/usr/local/bin/needsbot' | grep -q 'b7 00'"
+check "flash: aarch64 binary installed" bash -c "od -An -tx1 -j18 -N2 '$root2/usr/local/bin/needsbotd' | grep -q 'b7 00'"
 check "flash: policy" cmp -s "$root2/var/lib/needsbot/policy.nlp" "$policy"
 check "flash: unit" test -f "$root2/etc/systemd/system/needsbot.service"
 check "flash: service restarted" grep -q "^restart needsbot.service" "$log2"
@@ -149,7 +149,7 @@ check "flash: service user needsbot made on the (stand-in) Pi" grep -qs "^needsb
 # ExecStart's binary exists on this machine, so the copy it reads points
 # into the staged root; everything else is the installed file as is.
 mkdir -p "$work/verify"
-sed "s|/usr/local/bin/needsbot|$root1/usr/local/bin/needsbot|" \
+sed "s|/usr/local/bin/needsbotd|$root1/usr/local/bin/needsbotd|" \
   "$root1/etc/systemd/system/needsbot.service" > "$work/verify/needsbot.service"
 check "systemd-analyze verify" bash -c "systemd-analyze verify '$work/verify/needsbot.service' > '$work/verify.out' 2>&1 && ! grep -q . '$work/verify.out' || { cat '$work/verify.out' >&2; false; }"
 # ... and a broken unit does not pass (so the check can fail)

@@ -5,7 +5,7 @@
 # key and the fix.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-bin=${1:-build/firmware/host/needsbot}
+bin=${1:-build/firmware/host/needsbotd}
 cfg=build/firmware/host/tmp/greedy.ini      # written by test-firmware-unit
 out=build/firmware/host/signal-test
 mkdir -p "$out"
@@ -26,7 +26,7 @@ printf '[loop]\nrate_hz = fast\n' > "$out/bad.ini"
 rc=0; "$bin" --config "$out/bad.ini" 2> "$out/bad.log" || rc=$?
 [ "$rc" -eq 78 ] && grep -q "rate_hz = fast: not a number; fix:" "$out/bad.log" \
   || { echo "bad config: exit $rc" >&2; cat "$out/bad.log" >&2; exit 1; }
-echo "ok: bad config refused (exit 78): $(sed 's/^needsbot: error: //' "$out/bad.log")"
+echo "ok: bad config refused (exit 78): $(sed 's/^needsbotd: error: //' "$out/bad.log")"
 # A key or a section given twice in needsbot.ini (inih alone would merge
 # them, the last value winning: the loop would run at 5 Hz): exit 78
 # naming the file, the line, [section] key and the fix.
@@ -45,5 +45,5 @@ for what in key section; do
   [ "$rc" -eq 78 ] && grep -qF "$want" "$out/twice-$what.log" &&
     grep -qF "fix: remove one of them" "$out/twice-$what.log" \
     || { echo "$what given twice: exit $rc, want 78 and \"$want\"" >&2; cat "$out/twice-$what.log" >&2; exit 1; }
-  echo "ok: $what given twice refused (exit 78): $(sed 's/^needsbot: error: //' "$out/twice-$what.log")"
+  echo "ok: $what given twice refused (exit 78): $(sed 's/^needsbotd: error: //' "$out/twice-$what.log")"
 done

@@ -1,4 +1,4 @@
-"""SITL: the firmware binary (build/firmware/host/needsbot) against the
+"""SITL: the firmware binary (build/firmware/host/needsbotd) against the
 bridge (sim/sitl/bridge.py) in lockstep.
 
 * protocol, lockstep, decoding and safety against the kinematic stand-in;
