@@ -42,7 +42,7 @@ train:
 	@echo "make train: policy, episodes.csv, training.png, trajectory.png, gait.gif in $(RUN_DIR)/"
 
 test-quadruped: $(VENV)/.built
-	$(PY) -m pytest tests/sim/test_quad_robot.py tests/sim/test_quad_env.py \
+	$(PY) -m pytest tests/sim/test_quad_robot.py tests/sim/test_quad_env.py tests/sim/test_quad_robots.py \
 	  tests/trainer/test_quad_train.py
 
 bench-quadruped: $(VENV)/.built

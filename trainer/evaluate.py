@@ -23,8 +23,18 @@ episode and overall:
 
 Writes OUT (default: POLICY's directory / eval): ``evaluation.json``,
 ``trajectory.png`` (Figure-10 style x/y/z over time of the first episode)
-and ``gait.gif`` (the first episode, rendered offscreen with PyBullet's
-tiny renderer; small).  Note: a needs-learning agent keeps updating its M
+and ``gait.gif`` (the first episode, 480x360 by default, the camera
+following the body; rendered offscreen with PyBullet's tiny renderer).
+
+**Robustness** (``--robots SPEC``, e.g. ``--robots robustness``, the named
+set of sim/quadruped/robots.ini): the policy runs ``--episodes`` episodes
+on every robot SPEC names (reloaded for each, so no robot learns from
+another) and so does the open-loop trot (sim/quadruped/gaits.py Trot, the
+reference of compare quadruped) with the same episode seeds, hence the same
+drawn robots; printed as a table (success with its Wilson 95 % interval,
+falls, speed and final sideways offset with t intervals) and written to
+OUT/robustness.json and robustness.md; ``--gif-each`` adds one
+gait-ROBOT.gif per robot.  Note: a needs-learning agent keeps updating its M
 tables while it runs (the algorithm learns online); the policy file is not
 changed.
 """
@@ -60,6 +70,16 @@ def build_parser() -> argparse.ArgumentParser:
                                                          "POLICY's directory/eval)")
     p.add_argument("--imu-noise", type=float, default=0.0,
                    help="IMU noise std for a robustness check (rad, rad/s)")
+    p.add_argument("--robots", type=str, default=None,
+                   help="robustness table over these robots of sim/quadruped/robots.ini: a "
+                        "set (robustness), robots (nominal,weak), or FILE:NAME; default: "
+                        "one evaluation on robot.ini's robot")
+    p.add_argument("--no-trot", dest="trot", action="store_false",
+                   help="with --robots: skip the open-loop trot's column")
+    p.add_argument("--gif-each", action="store_true",
+                   help="with --robots: one gait-ROBOT.gif per robot")
+    p.add_argument("--gif-size", type=str, default="480x360",
+                   help="GIF frame size WIDTHxHEIGHT (pixels)")
     p.add_argument("--max-actions", type=int, default=1000, help="actions per episode at most")
     p.add_argument("--no-gif", dest="gif", action="store_false", help="skip gait.gif")
     p.add_argument("--no-plot", dest="plot", action="store_false", help="skip trajectory.png")
@@ -136,21 +156,22 @@ def metrics_summary(per: List[Dict[str, Any]]) -> Dict[str, Any]:
     return out
 
 
-def evaluate(policy: Path, episodes: int = 20, seed: Optional[int] = None,
-             settings: Optional[Path] = None, out: Optional[Path] = None,
-             imu_noise: float = 0.0, max_actions: int = 1000, gif: bool = True,
-             plot: bool = True, gif_frames: int = 60, progress: bool = True) -> Dict[str, Any]:
+#: GIF frame size (pixels): large enough to judge a gait by eye
+GIF_SIZE = (480, 360)
+
+
+def _policy_task(policy: Path, settings: Optional[Path], seed: Optional[int],
+                 max_actions: int, imu_noise: float, robots, render: bool):
+    """The policy's agent and a Task with its sensing and primitive set
+    (policy.ini) on ``robots`` (a RobotSpec, a spec string or None); the
+    seed base of its evaluation episodes."""
     from needsbot.core.robot import load_robot
     from needsbot.core.task import read_task_ini
-    from needsbot.trainer.quadruped import Task, default_settings, run_episode
+    from needsbot.trainer.quadruped import Task, default_settings
 
-    policy = Path(policy)
     settings = Path(settings) if settings else policy.parent / "policy.ini"
-    out = Path(out) if out else policy.parent / "eval"
-    out.mkdir(parents=True, exist_ok=True)
     agent, algo = load_agent(policy)
-    robot = load_robot()
-    sensing, prims, extra = read_task_ini(settings, robot)
+    sensing, prims, extra = read_task_ini(settings, load_robot())
     tr = extra.get("trainer", {})
     seed = int(tr.get("seed", 0)) if seed is None else seed
     s = default_settings(algo=algo, primitives=prims.name, max_actions=max_actions,
@@ -163,24 +184,58 @@ def evaluate(policy: Path, episodes: int = 20, seed: Optional[int] = None,
     for k, v in sensing.settings().items():
         if k in s:
             s[k] = v
-    task = Task(s, agent, render_mode="rgb_array" if gif else None)
+    s["robots"] = robots
+    task = Task(s, agent, render_mode="rgb_array" if render else None)
     # evaluation episodes continue the training seed sequence past its end
     base = seed * 100003 + int(tr.get("episodes", 0))
+    return agent, algo, prims, task, base
+
+
+def _run_policy(task, agent, algo, prims, episodes: int, base: int, frames, bar,
+                max_frames: Optional[int] = None):
+    """``episodes`` episodes (seeds base + e); per-episode metrics and the
+    first episode's record (its frames into ``frames`` unless None)."""
+    from needsbot.trainer.quadruped import run_episode
+
     per: List[Dict[str, Any]] = []
     first_rec = None
-    frames: List[np.ndarray] = []
-    bar = ex.progress(episodes, "evaluate", enabled=progress)
     for e in range(episodes):
         rec: list = []
-        want_frames = gif and e == 0
+        want_frames = frames is not None and e == 0
         row = run_episode(task, agent, algo, env_seed=base + e, record=rec,
                           frames=frames if want_frames else None,
-                          frame_every=max(1, 10 // prims.ticks) if want_frames else 0)
+                          frame_every=max(1, 10 // prims.ticks) if want_frames else 0,
+                          max_frames=max_frames)
         r = np.array(rec)
         per.append(episode_metrics(r, row))
         if first_rec is None:
             first_rec = r
         bar.update(1)
+    return per, first_rec
+
+
+def _gif_fps(prims, control_dt: float) -> int:
+    return max(1, int(round(1.0 / (prims.ticks * control_dt * max(1, 10 // prims.ticks)))))
+
+
+def evaluate(policy: Path, episodes: int = 20, seed: Optional[int] = None,
+             settings: Optional[Path] = None, out: Optional[Path] = None,
+             imu_noise: float = 0.0, max_actions: int = 1000, gif: bool = True,
+             plot: bool = True, gif_frames: int = 60, progress: bool = True,
+             robots=None, gif_size=GIF_SIZE) -> Dict[str, Any]:
+    """One evaluation of ``policy`` (on robot.ini's robot, or on the one
+    robot ``robots`` names); writes evaluation.json, trajectory.png and
+    gait.gif into ``out``; returns the summary."""
+    policy = Path(policy)
+    out = Path(out) if out else policy.parent / "eval"
+    out.mkdir(parents=True, exist_ok=True)
+    agent, algo, prims, task, base = _policy_task(policy, settings, seed, max_actions,
+                                                  imu_noise, robots, gif)
+    task.env.render_size = tuple(gif_size)
+    frames: List[np.ndarray] = []
+    bar = ex.progress(episodes, "evaluate", enabled=progress)
+    per, first_rec = _run_policy(task, agent, algo, prims, episodes, base,
+                                 frames if gif else None, bar, gif_frames)
     bar.close()
     task.close()
     summary = {
@@ -195,9 +250,142 @@ def evaluate(policy: Path, episodes: int = 20, seed: Optional[int] = None,
         plot_trajectory(first_rec, out / "trajectory.png",
                         f"{algo} / {prims.name} primitives: episode 0")
     if gif and frames:
-        write_gif(frames[:gif_frames], out / "gait.gif", fps=max(1, int(round(
-            1.0 / (prims.ticks * task.env.control_dt * max(1, 10 // prims.ticks))))))
+        write_gif(frames[:gif_frames], out / "gait.gif",
+                  fps=_gif_fps(prims, task.env.control_dt))
     return summary
+
+
+# ---- robustness: a policy and the trot over named robots ----------------------------
+
+#: the open-loop trot of the comparison (trainer/compare_quadruped.py reference_trot)
+TROT = {"freq_hz": 3.0, "stride_m": 0.06, "lift_m": 0.025}
+
+
+def wilson(k: int, n: int, z: float = 1.959964) -> Dict[str, Any]:
+    """Success rate k/n with its Wilson score interval (z = 1.96: 95 %),
+    which stays inside [0, 1] and is not empty at 0/n or n/n."""
+    if n == 0:
+        return {"rate": None, "ci_low": None, "ci_high": None, "n": 0}
+    p = k / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return {"rate": p, "ci_low": max(0.0, c - h), "ci_high": min(1.0, c + h), "n": n}
+
+
+def _cell(per: List[Dict[str, Any]]) -> Dict[str, Any]:
+    """One table cell: success (Wilson), falls, speed and final sideways
+    offset (t intervals) of a controller's episodes on one robot."""
+    n = len(per)
+    k = int(sum(p["success"] for p in per))
+    return {"episodes": n, "success": wilson(k, n), "falls": int(sum(p["fell"] for p in per)),
+            "speed_m_s": _stat(p["speed_m_s"] for p in per),
+            "final_lateral_pct": _stat(p["final_lateral_pct"] for p in per)}
+
+
+def _trot_run(robot, episodes: int, base: int, max_ticks: int, frames, size, bar,
+              max_frames: int):
+    """The open-loop trot on ``robot`` (50 Hz ticks, ``max_ticks`` at most),
+    episode seeds base + e as the policy's."""
+    from needsbot.sim.quadruped.env import QuadrupedEnv
+    from needsbot.sim.quadruped.gaits import Trot
+    from needsbot.trainer import rollout
+
+    env = QuadrupedEnv(action_ticks=1, max_actions=max_ticks, robots=robot,
+                       render_mode="rgb_array" if frames is not None else None,
+                       render_size=size)
+    trot = Trot(env.robot, **TROT)
+
+    def act(obs, n):
+        if frames is not None and n % 8 == 0 and len(frames) < max_frames:
+            frames.append(env.render_frame())
+        return trot.targets(n * env.control_dt)
+
+    per = []
+    for e in range(episodes):
+        per.append(rollout.episode(env, act, base + e))
+        frames = None   # frames of the first episode only
+        bar.update(1)
+    env.close()
+    return per
+
+
+def robustness(policy: Path, robots: str, episodes: int = 10, seed: Optional[int] = None,
+               settings: Optional[Path] = None, out: Optional[Path] = None,
+               max_actions: int = 1000, trot: bool = True, gif_each: bool = False,
+               gif_frames: int = 60, gif_size=GIF_SIZE,
+               progress: bool = True) -> Dict[str, Any]:
+    """The policy (and the trot) over every robot ``robots`` names:
+    writes robustness.json and robustness.md into ``out``; returns the
+    table's data."""
+    from needsbot.sim.quadruped.robots import resolve, spec_name
+
+    policy = Path(policy)
+    out = Path(out) if out else policy.parent / "eval"
+    specs = resolve(robots)
+    out.mkdir(parents=True, exist_ok=True)
+    bar = ex.progress(len(specs) * episodes * (2 if trot else 1), "robustness",
+                      enabled=progress)
+    rows = []
+    for spec in specs:
+        name = spec_name(spec)
+        agent, algo, prims, task, base = _policy_task(policy, settings, seed, max_actions,
+                                                      0.0, spec, gif_each)
+        task.env.render_size = tuple(gif_size)
+        frames: Optional[List[np.ndarray]] = [] if gif_each else None
+        per, _ = _run_policy(task, agent, algo, prims, episodes, base, frames, bar,
+                             gif_frames)
+        control_dt = task.env.control_dt
+        task.close()
+        if frames:
+            write_gif(frames[:gif_frames], out / f"gait-{name}.gif",
+                      fps=_gif_fps(prims, control_dt))
+        row = {"robot": name, "description": spec.describe() if spec else "robot.ini",
+               "policy": _cell(per), "policy_episodes": per}
+        if trot:
+            tframes: Optional[List[np.ndarray]] = [] if gif_each else None
+            tper = _trot_run(spec, episodes, base, max_actions * prims.ticks, tframes,
+                             gif_size, bar, gif_frames)
+            if tframes:
+                write_gif(tframes[:gif_frames], out / f"trot-{name}.gif",
+                          fps=int(round(1.0 / (8 * control_dt))))
+            row["trot"] = _cell(tper)
+            row["trot_episodes"] = tper
+        rows.append(row)
+    bar.close()
+    table = {"policy": str(policy), "algo": algo, "primitive_set": prims.name,
+             "robots": robots, "episodes_per_robot": episodes, "seed_base": base,
+             "trot": dict(TROT) if trot else None, "rows": rows}
+    ex.write_json(out / "robustness.json", table)
+    (out / "robustness.md").write_text(format_robustness(table) + "\n")
+    return table
+
+
+def _fmt_cell(c: Dict[str, Any]) -> str:
+    s = c["success"]
+    succ = (f"{100 * s['rate']:.0f}% [{100 * s['ci_low']:.0f}, {100 * s['ci_high']:.0f}]"
+            if s["rate"] is not None else "n/a")
+    return (f"{succ} / {c['falls']} / {ex.fmt_ci(c['speed_m_s'], 3)} / "
+            f"{ex.fmt_ci(c['final_lateral_pct'], 0)}%")
+
+
+def format_robustness(t: Dict[str, Any]) -> str:
+    """The robustness table as Markdown: per robot success [95 % CI] /
+    falls / speed m/s [CI] / final sideways offset % [CI]."""
+    trot = t.get("trot") is not None
+    head = (f"Robustness of {t['policy']} ({t['algo']}, {t['primitive_set']} primitives), "
+            f"{t['episodes_per_robot']} episodes per robot (seeds from {t['seed_base']}), "
+            f"robots {t['robots']}:\n\n"
+            "success [95% CI] / falls / speed m/s [95% CI] / final sideways offset % of "
+            "distance [95% CI]\n")
+    lines = [head, "| robot | learnt gait | open-loop trot |" if trot else
+             "| robot | learnt gait |", "|---|---|---|" if trot else "|---|---|"]
+    for r in t["rows"]:
+        cells = [f"{r['robot']} ({r['description']})", _fmt_cell(r["policy"])]
+        if trot:
+            cells.append(_fmt_cell(r["trot"]))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def plot_trajectory(rec: np.ndarray, path: Path, title: str = "") -> None:
@@ -260,9 +448,21 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if ns.episodes < 1:
         build_parser().error("--episodes must be >= 1")
     try:
+        w, h = (int(v) for v in ns.gif_size.lower().split("x"))
+        if w < 16 or h < 16:
+            raise ValueError
+    except ValueError:
+        build_parser().error(f"--gif-size {ns.gif_size!r}: write WIDTHxHEIGHT, e.g. 480x360")
+    try:
+        if ns.robots is not None:
+            t = robustness(Path(ns.policy), ns.robots, ns.episodes, ns.seed, ns.settings,
+                           Path(ns.out) if ns.out else None, ns.max_actions, ns.trot,
+                           ns.gif_each, ns.gif_frames, (w, h), ns.progress)
+            print(format_robustness(t))
+            return 0
         s = evaluate(Path(ns.policy), ns.episodes, ns.seed, ns.settings,
                      Path(ns.out) if ns.out else None, ns.imu_noise, ns.max_actions,
-                     ns.gif, ns.plot, ns.gif_frames, ns.progress)
+                     ns.gif, ns.plot, ns.gif_frames, ns.progress, gif_size=(w, h))
     except (PolicyError, FileNotFoundError, ValueError) as e:
         print(f"evaluate: {e}", file=sys.stderr)
         return 1

@@ -59,6 +59,9 @@ RUN_OPTIONS = (
                               "accelerations 10x in m/s^2)"),
     ("servo_calibration", str, "default", "servo calibration INI the pulse counts go "
                                           "through (default: shared/servo_calibration.ini)"),
+    ("robots", str, "none", "robots drawn per episode: none (robot.ini's robot) or a "
+                            "[robot.NAME] of sim/quadruped/robots.ini (e.g. random), or "
+                            "FILE:NAME"),
     ("checkpoint_every", int, 25, "save policy and CSV every this many episodes"),
 )
 NL_OPTIONS = (
@@ -194,7 +197,8 @@ class Task:
                                 imu_noise=s["imu_noise"],
                                 servo_calibration=calibration_path(s["servo_calibration"]),
                                 sensing=self.sensing, primitives=self.prims,
-                                agent=agent if s["algo"] == "nl" else None)
+                                agent=agent if s["algo"] == "nl" else None,
+                                robots=s.get("robots", "none"))
         self.robot = self.env.robot
 
     def close(self):
@@ -240,6 +244,8 @@ def validate_settings(s: Dict[str, Any]) -> None:
         raise ValueError("--max-actions must be >= 1")
     if s["ticks"] < 0:
         raise ValueError("--ticks must be >= 0 (0 = the set's default)")
+    from needsbot.sim.quadruped.robots import resolve_one
+    resolve_one(s.get("robots", "none"))
     from needsbot.core.servo import ServoCalibration
     try:
         ServoCalibration(calibration_path(s["servo_calibration"]))
@@ -266,7 +272,8 @@ COLUMNS = ("episode", "success", "fell", "interrupted", "actions", "final_distan
 
 def run_episode(task: Task, agent, algo: str, env_seed: Optional[int],
                 record: Optional[list] = None, frames: Optional[list] = None,
-                frame_every: int = 0, stop_flag=None) -> Dict[str, Any]:
+                frame_every: int = 0, stop_flag=None,
+                max_frames: Optional[int] = None) -> Dict[str, Any]:
     """One episode, tick by tick as the firmware runs it: the body and the
     controller (shared/nl_ctl.h: start-up, IMU filter, range progress,
     sensing, the needs agent's decision or the Q-learner's primitive, limits,
@@ -274,7 +281,7 @@ def run_episode(task: Task, agent, algo: str, env_seed: Optional[int],
     goal_m) and the controller's action limit truncates.  Returns the
     episode's row (without 'episode').  ``record`` gets (t, x, y, z, roll,
     pitch, targets...) per action; ``frames`` RGB frames every
-    ``frame_every`` actions."""
+    ``frame_every`` actions (``max_frames`` at most)."""
     env = task.env
     ctl, c = env.controller, env.controller.c
     env.start(env_seed)
@@ -317,7 +324,8 @@ def run_episode(task: Task, agent, algo: str, env_seed: Optional[int],
                 progress = c.progress_m
             if record is not None:
                 record.append((t, x_m, y_m, z_m, c.obs.roll, c.obs.pitch, *c.targets))
-            if frames is not None and frame_every and n % frame_every == 0:
+            if frames is not None and frame_every and n % frame_every == 0 and \
+                    (max_frames is None or len(frames) < max_frames):
                 frames.append(env.render_frame())
             if fell or success or status == LIMIT:
                 break
@@ -430,7 +438,8 @@ def train(s: Dict[str, Any], out: Path, progress: bool = True, resume: bool = Fa
     write_task_ini(out / "policy.ini", task.sensing, task.prims,
                    extra={"trainer": {"algo": s["algo"], "seed": s["seed"],
                                       "episodes": s["episodes"],
-                                      "servo_calibration": s["servo_calibration"]}})
+                                      "servo_calibration": s["servo_calibration"],
+                                      "robots": s.get("robots", "none")}})
     t0 = time.time()
     bar = ex.progress(s["episodes"], f"quadruped {s['algo']} seed {s['seed']}",
                       enabled=progress)

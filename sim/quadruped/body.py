@@ -20,6 +20,18 @@ Gymnasium env and the firmware itself in SITL).  One :meth:`tick` is one
   and the forward range to a wall ``goal_m + 0.5`` m ahead in whole
   millimetres as the VL53L0X reports it (optional noise).
 
+**Robots** (``robots``, a :class:`~needsbot.sim.quadruped.robots.RobotSpec`
+of sim/quadruped/robots.ini; None: robot.ini's robot exactly): every
+:meth:`reset` draws a robot from a seed derived from the episode's and
+builds it: the torso's mass and centre of mass, the feet's friction and
+an uneven floor (a PyBullet heightfield, new per episode) rebuild the
+world; per servo stall torque, speed, dead band and zero offset (the joint
+sits ``offset`` off every commanded angle), the actuation latency (a new
+command reaches the servos whole physics steps later), the IMU's noise,
+bias and mounting tilt (the sample is taken in the tilted chip frame)
+change the tick.  What the controller is told (the calibration, the
+chips' encoding) stays as it is.
+
 It also judges the task by ground truth, which the robot cannot know:
 :meth:`truth` gives the distance from the origin (:meth:`set_origin`), a
 **fall** (the torso's centre below ``fall_ratio`` times its standing
@@ -44,6 +56,7 @@ from needsbot.core.robot import Robot
 from needsbot.core.servo import OSC_HZ, PwmGrid, ServoCalibration
 from needsbot.sim._native import ffi, lib
 from needsbot.sim.quadruped.bullet import bullet_client, pybullet, quiet_c_output
+from needsbot.sim.quadruped.robots import RobotDraw, RobotSpec, draw_rng
 from needsbot.sim.quadruped.urdf import write_urdf
 
 #: the simulated world's gravity (m/s^2)
@@ -62,7 +75,8 @@ class QuadrupedBody:
                  render_mode: Optional[str] = None, substeps: int = 5, goal_m: float = 1.0,
                  fall_ratio: float = 0.5, imu_noise: float = 0.0, imu_bias: float = 0.0,
                  range_noise_m: float = 0.0, position_gain: float = 0.2,
-                 accel_range_g: int = 4, gyro_range_dps: int = 500, osc_hz: float = OSC_HZ):
+                 accel_range_g: int = 4, gyro_range_dps: int = 500, osc_hz: float = OSC_HZ,
+                 robots: Optional[RobotSpec] = None):
         """
         robot, calibration: the robot description and the servo calibration
             the counts are read through.
@@ -78,6 +92,7 @@ class QuadrupedBody:
         accel_range_g, gyro_range_dps: the IMU's configured ranges, which
             the counts are encoded for.
         osc_hz: the PCA9685's oscillator (its frame: robot.ini control_hz).
+        robots: the robots to draw one of per episode (None: robot.ini's).
         """
         if substeps < 1:
             raise ValueError("substeps must be >= 1")
@@ -97,9 +112,22 @@ class QuadrupedBody:
         self.stand_height = r.stand_height
         self.fall_height = self.fall_ratio * self.stand_height
         self._rest = np.array(r.rest)
-        self._torque = [float(v) for v in r.c.stall_torque_nm]
-        self._speed = [float(v) for v in r.c.speed_rad_s]
-        self._deadband = float(r.deadband_rad)
+        self._torque0 = [float(v) for v in r.c.stall_torque_nm]
+        self._speed0 = [float(v) for v in r.c.speed_rad_s]
+        self._torque = list(self._torque0)
+        self._speed = list(self._speed0)
+        self._deadband = ffi.new("double[12]", [float(r.deadband_rad)] * 12)
+        self._offset = [0.0] * 12
+        self.robots = robots
+        self._imu_noise0, self._imu_bias0 = self.imu_noise, self.imu_bias
+        #: the robot of the current episode (robot.ini's: RobotDraw())
+        self.draw = RobotDraw()
+        self._world = RobotDraw()       # the robot the PyBullet world was built for
+        self._latency = 0               # actuation latency in physics steps
+        self._pending: list = []        # (due step, mask, targets) not yet at the servos
+        self._substep = 0
+        self._tilt = None               # body-from-IMU rotation (row-major) or None
+        self._com = (0.0, 0.0)
         self.grid = PwmGrid(osc_hz, frame_hz=r.control_hz)
         self._cmd = ffi.new("double[12]")
         self._simu = ffi.new("sim_imu *")
@@ -121,20 +149,33 @@ class QuadrupedBody:
         self.range_true_m = self._range_max
 
     # ---- world -----------------------------------------------------------
-    def _build_world(self):
+    def _build_world(self, draw: Optional[RobotDraw] = None):
+        """The world of robot.ini's robot, or of ``draw``'s (torso mass and
+        centre of mass, foot friction, floor), settled at the rest pose."""
         p = self._p
         r = self.robot
         p.resetSimulation()
         p.setGravity(0, 0, -GRAVITY)
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0)
-        plane = p.createCollisionShape(p.GEOM_PLANE)
-        self._plane = p.createMultiBody(0, plane)
+        lift = 0.0
+        if draw is not None and draw.floor_bump_m > 0:
+            self._plane = self._heightfield(draw)
+            lift = draw.floor_bump_m
+        else:
+            plane = p.createCollisionShape(p.GEOM_PLANE)
+            self._plane = p.createMultiBody(0, plane)
         p.changeDynamics(self._plane, -1, lateralFriction=1.0)
+        urdf_kw = {}
+        if draw is not None:
+            urdf_kw = {"body_mass_kg": r.body_mass_kg * draw.mass_scale,
+                       "body_com": (draw.com_x_m, draw.com_y_m, 0.0),
+                       "foot_friction": r.foot_friction * draw.friction_scale}
         with tempfile.TemporaryDirectory(prefix="needsbot-urdf-") as d:
-            self._body = p.loadURDF(write_urdf(r, d), [0, 0, self.stand_height + 0.003],
+            self._body = p.loadURDF(write_urdf(r, d, **urdf_kw),
+                                    [0, 0, self.stand_height + 0.003 + lift],
                                     flags=p.URDF_USE_INERTIA_FROM_FILE)
         for j in range(12):
-            p.resetJointState(self._body, j, self._rest[j])
+            p.resetJointState(self._body, j, self._rest[j] + self._offset[j])
         # The wall the range sensor sees: goal + 0.5 m ahead of the start.
         self._wall_x = self.goal_m + 0.5 + r.body_length_m / 2
         wall = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.01, 1.5, 0.5])
@@ -143,13 +184,39 @@ class QuadrupedBody:
         self._wall = p.createMultiBody(0, wall, wall_vis, [self._wall_x, 0, 0.5])
         for j in range(12):
             p.setJointMotorControl2(self._body, j, p.POSITION_CONTROL,
-                                    targetPosition=self._rest[j], force=self._torque[j],
+                                    targetPosition=self._rest[j] + self._offset[j],
+                                    force=self._torque[j],
                                     maxVelocity=self._speed[j], positionGain=self.position_gain)
         # Settle 0.5 s on the ground, then keep that as the start state.
         for _ in range(int(0.5 / self.dt)):
             p.stepSimulation()
         self._start_pos, _ = p.getBasePositionAndOrientation(self._body)
         self._state = p.saveState()
+
+    def _heightfield(self, draw: RobotDraw) -> int:
+        """An uneven floor: a heightfield over the whole task area (1 m
+        behind the start to the wall, 1.5 m either side) whose vertices
+        lie uniformly in +-floor_bump_m, drawn from the draw's floor seed;
+        returns its body id."""
+        p = self._p
+        cell = draw.floor_cell_m
+        x0, x1 = -1.0, self.goal_m + 0.5 + self.robot.body_length_m / 2 + 0.5
+        y_half = 1.5
+        rows = int(math.ceil((x1 - x0) / cell)) + 1      # along x
+        cols = int(math.ceil(2 * y_half / cell)) + 1     # along y
+        rng = np.random.default_rng(draw.floor_seed)
+        h = rng.uniform(-draw.floor_bump_m, draw.floor_bump_m, (cols, rows))
+        # PyBullet's heightfield: data[i + j * rows] is the vertex at
+        # column i (x) of row j (y), the field centred on its body's origin
+        # in x and y and on the middle of its height range in z.
+        shape = p.createCollisionShape(
+            p.GEOM_HEIGHTFIELD, meshScale=[cell, cell, 1.0],
+            heightfieldData=h.ravel().tolist(), numHeightfieldRows=rows,
+            numHeightfieldColumns=cols)
+        centre_z = 0.5 * (float(h.max()) + float(h.min()))
+        body = p.createMultiBody(0, shape, -1, [x0 + (rows - 1) * cell / 2, 0.0, centre_z])
+        p.changeVisualShape(body, -1, rgbaColor=[0.55, 0.55, 0.5, 1])
+        return body
 
     def _bind_fast_calls(self):
         """Per-tick PyBullet and C calls bound once (BulletClient builds a
@@ -176,12 +243,45 @@ class QuadrupedBody:
         self._ray_len = r.range_max_m
         self._range_max = r.range_max_m
 
-    def _command_servos(self, mask: int):
-        motor, cmd = self._c_motor, self._cmd
+    def _command_servos(self, mask: int, cmd=None):
+        """The servos of ``mask`` to ``cmd`` (default the current commands)
+        plus their zero offsets."""
+        motor, off = self._c_motor, self._offset
+        cmd = self._cmd if cmd is None else cmd
         for j in range(12):
             if mask >> j & 1:
-                motor(j, targetPosition=cmd[j], force=self._torque[j],
+                motor(j, targetPosition=cmd[j] + off[j], force=self._torque[j],
                       maxVelocity=self._speed[j])
+
+    def _apply_draw(self, draw: RobotDraw) -> None:
+        """Make ``draw`` this episode's robot: per-servo values, latency,
+        IMU, and the world if its physics differs from the one built."""
+        r = self.robot
+        self.draw = draw
+        self._torque = [t * k for t, k in zip(self._torque0, draw.torque_scale)]
+        self._speed = [v * k for v, k in zip(self._speed0, draw.speed_scale)]
+        self._offset = list(draw.zero_offset_rad)
+        for j in range(12):
+            self._deadband[j] = (float(r.deadband_rad) if draw.deadband_us is None else
+                                 draw.deadband_us[j] / self.calibration.joint(j).us_per_rad)
+        self._latency = int(round(draw.latency_s / self.dt))
+        self.imu_noise = self._imu_noise0 if draw.imu_noise is None else draw.imu_noise
+        self.imu_bias = self._imu_bias0 if draw.imu_bias is None else draw.imu_bias
+        rx, ry = draw.imu_tilt_rad
+        if rx or ry:
+            cx, sx, cy, sy = math.cos(rx), math.sin(rx), math.cos(ry), math.sin(ry)
+            # body-from-IMU = Rx(rx) Ry(ry), row-major
+            self._tilt = (cy, 0.0, sy,
+                          sx * sy, cx, -sx * cy,
+                          -cx * sy, sx, cx * cy)
+        else:
+            self._tilt = None
+        self._com = (draw.com_x_m, draw.com_y_m)
+        if draw.world_changes or self._world.world_changes or draw.zero_offset_rad != \
+                self._world.zero_offset_rad:
+            self._build_world(draw if draw.world_changes else None)
+            self._bind_fast_calls()
+            self._world = draw
 
     # ---- the tick ---------------------------------------------------------
     def reset(self, seed: Optional[int] = None) -> None:
@@ -189,6 +289,11 @@ class QuadrupedBody:
         the origin at the start; ``seed`` reseeds the noise."""
         if seed is not None:
             self._rng = np.random.default_rng(seed)
+        if self.robots is not None:
+            self._apply_draw(self.robots.draw(draw_rng(seed) if seed is not None
+                                              else self._rng))
+        self._pending = []
+        self._substep = 0
         self._p.restoreState(self._state)
         for j in range(12):
             self._cmd[j] = self._rest[j]
@@ -200,23 +305,52 @@ class QuadrupedBody:
         lib.sim_imu_reset(self._simu, lin)
         self._pos, self._m = pos, self._c_matrix(orn)
         self._origin = self._start_pos
+        if self._com != (0.0, 0.0):
+            self._pos = self._box_centre(pos, self._m)
+            self._origin = (self._pos[0], self._pos[1], self._start_pos[2])
 
     def tick(self, counts) -> None:
         """One control tick with the PCA9685's channel counts (a cffi
         ``uint16_t[16]``, e.g. Controller.counts): servos, physics, then
         the chips' data of the tick in :attr:`raw`."""
         moved = self._c_servos(counts, self._deadband, self._cmd)
-        if moved:
-            self._command_servos(moved)
         step = self._c_step
-        for _ in range(self.substeps):
-            step()
+        if not self._latency:
+            if moved:
+                self._command_servos(moved)
+            for _ in range(self.substeps):
+                step()
+        else:
+            pending = self._pending
+            if moved:
+                pending.append((self._substep + self._latency, moved, tuple(self._cmd)))
+            for _ in range(self.substeps):
+                while pending and pending[0][0] <= self._substep:
+                    _, mask, cmd = pending.pop(0)
+                    self._command_servos(mask, cmd)
+                step()
+                self._substep += 1
         pos, orn = self._c_base()
         lin, ang = self._c_vel()
         m = self._c_matrix(orn)
-        self._c_sample(m, lin, ang, self._imu_noise(), self._raw_imu)
+        if self._com != (0.0, 0.0):
+            pos = self._box_centre(pos, m)
+        mi = m
+        if self._tilt is not None:
+            t = self._tilt
+            # world-from-IMU = world-from-body body-from-IMU
+            mi = tuple(m[3 * i] * t[k] + m[3 * i + 1] * t[3 + k] + m[3 * i + 2] * t[6 + k]
+                       for i in range(3) for k in range(3))
+        self._c_sample(mi, lin, ang, self._imu_noise(), self._raw_imu)
         self._pos, self._m = pos, m
         self.raw.range_mm = vl53l0x_mm(self._range_reading(pos, m))
+
+    def _box_centre(self, pos, m):
+        """The torso box's centre from PyBullet's base position, which is
+        its centre of mass: R (-com) from it."""
+        cx, cy = self._com
+        return (pos[0] - m[0] * cx - m[1] * cy, pos[1] - m[3] * cx - m[4] * cy,
+                pos[2] - m[6] * cx - m[7] * cy)
 
     def _imu_noise(self):
         """This tick's IMU noise and bias as sim_imu_sample takes them
@@ -291,14 +425,18 @@ class QuadrupedBody:
         return tuple(self._cmd)
 
     # ---- rendering, access for tests ----------------------------------------
-    def render_frame(self, width: int = 160, height: int = 120) -> np.ndarray:
+    def render_frame(self, width: int = 480, height: int = 360) -> np.ndarray:
         """An RGB frame (H, W, 3 uint8) from a camera beside and ahead of
-        the robot, following it (tiny software renderer: no GPU needed)."""
+        the robot, following its position and heading (it keeps seeing
+        the robot's left front quarter when the robot turns; tiny software
+        renderer: no GPU needed)."""
         p = self._p
-        pos, _ = p.getBasePositionAndOrientation(self._body)
+        pos, orn = p.getBasePositionAndOrientation(self._body)
+        m = self._c_matrix(orn)
+        yaw = math.degrees(math.atan2(m[3], m[0]))
         view = p.computeViewMatrixFromYawPitchRoll(
-            cameraTargetPosition=[pos[0], pos[1], 0.08], distance=0.55, yaw=50, pitch=-25,
-            roll=0, upAxisIndex=2)
+            cameraTargetPosition=[pos[0], pos[1], 0.08], distance=0.55, yaw=50 + yaw,
+            pitch=-25, roll=0, upAxisIndex=2)
         proj = p.computeProjectionMatrixFOV(fov=50, aspect=width / height, nearVal=0.02,
                                             farVal=5)
         img = p.getCameraImage(width, height, view, proj, renderer=pybullet.ER_TINY_RENDERER)

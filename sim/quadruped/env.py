@@ -58,6 +58,7 @@ from needsbot.core.robot import Robot, load_robot
 from needsbot.core.servo import DEFAULT_CALIBRATION, OSC_HZ, ServoCalibration
 from needsbot.core.task import N_SENSE, PrimitiveSet, Sensing
 from needsbot.sim.quadruped.body import QuadrupedBody
+from needsbot.sim.quadruped.robots import resolve_one
 
 OBS_FIELDS = ("roll", "pitch", "rate_x", "rate_y", "rate_z", "acc_x", "acc_y", "acc_z",
               "progress") + tuple(f"target_{j}" for j in range(12)) + ("range",)
@@ -87,7 +88,7 @@ class QuadrupedEnv(gym.Env):
                  pca9685_osc_hz: float = OSC_HZ,
                  sensing: Optional[Sensing] = None,
                  primitives: Optional[PrimitiveSet] = None,
-                 agent=None, render_size=(160, 120)):
+                 agent=None, render_size=(160, 120), robots=None):
         """
         robot_ini: path of the robot description (default shared/robot.ini).
         render_mode: None (DIRECT), "human" (GUI) or "rgb_array".
@@ -116,6 +117,9 @@ class QuadrupedEnv(gym.Env):
         agent: a NeedsAgent the controller decides with (nl_ctl_decide);
             None: primitives and targets come from outside.
         render_size: (width, height) of rgb_array frames.
+        robots: the robots drawn per episode (a --robots spec string of
+            sim/quadruped/robots.ini or a RobotSpec; None / "none":
+            robot.ini's robot, unchanged).
         """
         super().__init__()
         if render_mode not in (None, "human", "rgb_array"):
@@ -141,7 +145,9 @@ class QuadrupedEnv(gym.Env):
                                   goal_m=goal_m, fall_ratio=fall_ratio, imu_noise=imu_noise,
                                   imu_bias=imu_bias, range_noise_m=range_noise_m,
                                   position_gain=position_gain, accel_range_g=accel_range_g,
-                                  gyro_range_dps=gyro_range_dps, osc_hz=pca9685_osc_hz)
+                                  gyro_range_dps=gyro_range_dps, osc_hz=pca9685_osc_hz,
+                                  robots=resolve_one(robots) if isinstance(robots, str)
+                                  else robots)
         self.control_dt = self.body.control_dt
         self.stand_height = self.body.stand_height
         self.fall_height = self.body.fall_height

@@ -39,11 +39,17 @@ def _geom_pair(geom: str, xyz, rpy=(0.0, 0.0, 0.0), material: str = "") -> str:
             f"    <collision>{o}<geometry>{geom}</geometry></collision>\n")
 
 
-def urdf_text(robot: Robot) -> str:
+def urdf_text(robot: Robot, body_mass_kg: Optional[float] = None,
+              body_com=(0.0, 0.0, 0.0), foot_friction: Optional[float] = None) -> str:
     """URDF of the robot: a box body and per leg abduction link, thigh and
     shank (with a sphere foot), revolute joints in the project's order with
-    robot.ini's limits, stall torque and speed."""
+    robot.ini's limits, stall torque and speed.  A randomised robot
+    (sim/quadruped/robots.py) passes its torso mass (kg), the torso's
+    centre of mass in the body frame (m) and its foot friction; the
+    defaults are robot.ini's."""
     r = robot
+    mass = r.body_mass_kg if body_mass_kg is None else float(body_mass_kg)
+    friction = r.foot_friction if foot_friction is None else float(foot_friction)
     bl, bw, bh = r.body_length_m, r.body_width_m, r.body_height_m
     rad = r.link_radius_m
     out = ['<?xml version="1.0"?>\n',
@@ -53,7 +59,7 @@ def urdf_text(robot: Robot) -> str:
            '  <material name="leg"><color rgba="0.15 0.15 0.15 1"/></material>\n',
            '  <material name="foot"><color rgba="0.9 0.4 0.1 1"/></material>\n',
            '  <link name="base">\n',
-           _inertial(r.body_mass_kg, (0, 0, 0), _box_inertia(r.body_mass_kg, bl, bw, bh)),
+           _inertial(mass, tuple(body_com), _box_inertia(mass, bl, bw, bh)),
            _geom_pair(f'<box size="{bl:.6g} {bw:.6g} {bh:.6g}"/>', (0, 0, 0), material="body"),
            '  </link>\n']
     for li, leg in enumerate(LEGS):
@@ -80,7 +86,7 @@ def urdf_text(robot: Robot) -> str:
                            material="leg"),
                 '  </link>\n',
                 f'  <link name="{leg}_lower_link">\n',
-                '    <contact><lateral_friction value="%.6g"/></contact>\n' % r.foot_friction,
+                '    <contact><lateral_friction value="%.6g"/></contact>\n' % friction,
                 _inertial(r.lower_mass_kg, (0, 0, -lo / 2), _cyl_inertia(r.lower_mass_kg, rad, lo)),
                 _geom_pair(f'<cylinder radius="{0.75 * rad:.6g}" length="{lo:.6g}"/>',
                            (0, 0, -lo / 2), material="leg"),
@@ -104,11 +110,12 @@ def urdf_text(robot: Robot) -> str:
     return "".join(out)
 
 
-def write_urdf(robot: Robot, directory: Optional[os.PathLike] = None) -> str:
-    """Write the URDF to a file in ``directory`` and return its path
-    (default: a new temporary directory, which the caller removes)."""
+def write_urdf(robot: Robot, directory: Optional[os.PathLike] = None, **kw) -> str:
+    """Write the URDF (``kw``: :func:`urdf_text`'s) to a file in
+    ``directory`` and return its path (default: a new temporary directory,
+    which the caller removes)."""
     directory = Path(directory) if directory else Path(tempfile.mkdtemp(prefix="needsbot-urdf-"))
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / f"{robot.name}.urdf"
-    path.write_text(urdf_text(robot))
+    path.write_text(urdf_text(robot, **kw))
     return str(path)
