@@ -115,13 +115,13 @@ def load_run(store: runner.RunStore, run: runner.Run) -> Dict[str, Any]:
 def reference_trot(episodes: int, max_ticks: int, seed_base: int = 0) -> Dict[str, Any]:
     """The hand-made open-loop trot run like an evaluation (50 Hz ticks)."""
     from needsbot.sim.quadruped.env import QuadrupedEnv
-    from needsbot.sim.quadruped.gaits import Trot
+    from needsbot.sim.quadruped.gaits import REFERENCE_TROT, Trot
     from needsbot.trainer import rollout
     from needsbot.trainer.evaluate import _stat
 
     # Up to the learners' time budget (max_ticks control ticks).
     env = QuadrupedEnv(action_ticks=1, max_actions=max_ticks)
-    trot = Trot(env.robot, freq_hz=3.0, stride_m=0.06, lift_m=0.025)
+    trot = Trot(env.robot, **REFERENCE_TROT)
     ev = rollout.evaluate(env, lambda obs, n: trot.targets(n * env.control_dt), episodes,
                           seed_base)
     env.close()

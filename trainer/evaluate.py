@@ -257,10 +257,6 @@ def evaluate(policy: Path, episodes: int = 20, seed: Optional[int] = None,
 
 # ---- robustness: a policy and the trot over named robots ----------------------------
 
-#: the open-loop trot of the comparison (trainer/compare_quadruped.py reference_trot)
-TROT = {"freq_hz": 3.0, "stride_m": 0.06, "lift_m": 0.025}
-
-
 def wilson(k: int, n: int, z: float = 1.959964) -> Dict[str, Any]:
     """Success rate k/n with its Wilson score interval (z = 1.96: 95 %),
     which stays inside [0, 1] and is not empty at 0/n or n/n."""
@@ -280,21 +276,25 @@ def _cell(per: List[Dict[str, Any]]) -> Dict[str, Any]:
     k = int(sum(p["success"] for p in per))
     return {"episodes": n, "success": wilson(k, n), "falls": int(sum(p["fell"] for p in per)),
             "speed_m_s": _stat(p["speed_m_s"] for p in per),
-            "final_lateral_pct": _stat(p["final_lateral_pct"] for p in per)}
+            # an offset is >= 0: its t interval clipped there
+            "final_lateral_pct": ex.mean_ci([p["final_lateral_pct"] for p in per
+                                             if p["final_lateral_pct"] is not None],
+                                            bounds=(0.0, math.inf))}
 
 
 def _trot_run(robot, episodes: int, base: int, max_ticks: int, frames, size, bar,
-              max_frames: int):
+              max_frames: int, imu_noise: float = 0.0):
     """The open-loop trot on ``robot`` (50 Hz ticks, ``max_ticks`` at most),
     episode seeds base + e as the policy's."""
     from needsbot.sim.quadruped.env import QuadrupedEnv
-    from needsbot.sim.quadruped.gaits import Trot
+    from needsbot.sim.quadruped.gaits import REFERENCE_TROT, Trot
     from needsbot.trainer import rollout
 
     env = QuadrupedEnv(action_ticks=1, max_actions=max_ticks, robots=robot,
+                       imu_noise=imu_noise,
                        render_mode="rgb_array" if frames is not None else None,
                        render_size=size)
-    trot = Trot(env.robot, **TROT)
+    trot = Trot(env.robot, **REFERENCE_TROT)
 
     def act(obs, n):
         if frames is not None and n % 8 == 0 and len(frames) < max_frames:
@@ -314,10 +314,11 @@ def robustness(policy: Path, robots: str, episodes: int = 10, seed: Optional[int
                settings: Optional[Path] = None, out: Optional[Path] = None,
                max_actions: int = 1000, trot: bool = True, gif_each: bool = False,
                gif_frames: int = 60, gif_size=GIF_SIZE,
-               progress: bool = True) -> Dict[str, Any]:
+               progress: bool = True, imu_noise: float = 0.0) -> Dict[str, Any]:
     """The policy (and the trot) over every robot ``robots`` names:
     writes robustness.json and robustness.md into ``out``; returns the
-    table's data."""
+    table's data.  ``imu_noise``: for robots that do not set theirs."""
+    from needsbot.sim.quadruped.gaits import REFERENCE_TROT
     from needsbot.sim.quadruped.robots import resolve, spec_name
 
     policy = Path(policy)
@@ -330,7 +331,7 @@ def robustness(policy: Path, robots: str, episodes: int = 10, seed: Optional[int
     for spec in specs:
         name = spec_name(spec)
         agent, algo, prims, task, base = _policy_task(policy, settings, seed, max_actions,
-                                                      0.0, spec, gif_each)
+                                                      imu_noise, spec, gif_each)
         task.env.render_size = tuple(gif_size)
         frames: Optional[List[np.ndarray]] = [] if gif_each else None
         per, _ = _run_policy(task, agent, algo, prims, episodes, base, frames, bar,
@@ -345,7 +346,7 @@ def robustness(policy: Path, robots: str, episodes: int = 10, seed: Optional[int
         if trot:
             tframes: Optional[List[np.ndarray]] = [] if gif_each else None
             tper = _trot_run(spec, episodes, base, max_actions * prims.ticks, tframes,
-                             gif_size, bar, gif_frames)
+                             gif_size, bar, gif_frames, imu_noise)
             if tframes:
                 write_gif(tframes[:gif_frames], out / f"trot-{name}.gif",
                           fps=int(round(1.0 / (8 * control_dt))))
@@ -355,7 +356,7 @@ def robustness(policy: Path, robots: str, episodes: int = 10, seed: Optional[int
     bar.close()
     table = {"policy": str(policy), "algo": algo, "primitive_set": prims.name,
              "robots": robots, "episodes_per_robot": episodes, "seed_base": base,
-             "trot": dict(TROT) if trot else None, "rows": rows}
+             "trot": dict(REFERENCE_TROT) if trot else None, "rows": rows}
     ex.write_json(out / "robustness.json", table)
     (out / "robustness.md").write_text(format_robustness(table) + "\n")
     return table
@@ -457,7 +458,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if ns.robots is not None:
             t = robustness(Path(ns.policy), ns.robots, ns.episodes, ns.seed, ns.settings,
                            Path(ns.out) if ns.out else None, ns.max_actions, ns.trot,
-                           ns.gif_each, ns.gif_frames, (w, h), ns.progress)
+                           ns.gif_each, ns.gif_frames, (w, h), ns.progress, ns.imu_noise)
             print(format_robustness(t))
             return 0
         s = evaluate(Path(ns.policy), ns.episodes, ns.seed, ns.settings,

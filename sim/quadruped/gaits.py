@@ -22,6 +22,11 @@ from needsbot.core._nl import ffi, lib
 #: phase offset of each leg (fl, fr, rl, rr): diagonal pairs together
 TROT_PHASE = (0.0, 0.5, 0.5, 0.0)
 
+#: the reference trot the learners are compared with (compare quadruped,
+#: evaluate --robots): 3 Hz, 0.06 m stride, 0.025 m lift; 0.200 m/s on
+#: robot.ini's robot
+REFERENCE_TROT = {"freq_hz": 3.0, "stride_m": 0.06, "lift_m": 0.025}
+
 
 class Trot:
     """Targets of an open-loop trot as a function of time."""

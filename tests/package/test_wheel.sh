@@ -31,7 +31,8 @@ echo "ok: built $(basename "$whl")"
 # only the needsbot namespace, the data files and both extension modules
 tops=$(cut -d/ -f1 "$log/wheel-files.txt" | sort -u | grep -v '\.dist-info$')
 check "one top-level package (needsbot), got: $(echo $tops)" test "$tops" = needsbot
-for f in needsbot/shared/robot.ini needsbot/shared/servo_calibration.ini needsbot/shared/imu.ini; do
+for f in needsbot/shared/robot.ini needsbot/shared/servo_calibration.ini needsbot/shared/imu.ini \
+         needsbot/sim/quadruped/robots.ini; do
   check "wheel holds $f" grep -qx "$f" "$log/wheel-files.txt"
 done
 check "wheel holds both cffi modules" bash -c \
@@ -58,6 +59,8 @@ check "train quadruped" "$nb" train quadruped --episodes 2 --max-actions 40 --se
   --out quad --no-progress
 check "evaluate" "$nb" evaluate quad/policy.nlp --episodes 1 --max-actions 40 --no-progress \
   --gif-frames 4
+check "evaluate --robots (robots.ini found)" "$nb" evaluate quad/policy.nlp --episodes 1 \
+  --max-actions 10 --robots nominal,bumpy --no-trot --no-progress --out quad/rob
 check "train cartpole" "$nb" train cartpole --episodes 30 --seed 1 --out cart --no-progress
 check "imu --emulate" "$nb" imu --emulate --count 2 --rate 50
 check "i2cscan --emulate" "$nb" i2cscan --emulate
@@ -65,5 +68,5 @@ check "servo-cal --emulate" bash -c "echo 'c s q' | '$nb' servo-cal --emulate --
 check "policy inspect" "$nb" policy inspect quad/policy.nlp
 check "plot" "$nb" plot quad/
 check "outputs" test -f quad/policy.nlp -a -f quad/eval/evaluation.json -a -f cart/episodes.csv \
-  -a -f imu.ini -a -f servo_calibration.ini
+  -a -f imu.ini -a -f servo_calibration.ini -a -f quad/rob/robustness.md
 echo "package: $pass checks passed; the wheel installs and runs from any directory"
