@@ -426,10 +426,10 @@ class QuadrupedBody:
 
     # ---- rendering, access for tests ----------------------------------------
     def render_frame(self, width: int = 480, height: int = 360) -> np.ndarray:
-        """An RGB frame (H, W, 3 uint8) from a camera beside and ahead of
-        the robot, following its position and heading (it keeps seeing
-        the robot's left front quarter when the robot turns; tiny software
-        renderer: no GPU needed)."""
+        """An RGB frame (H, W, 3 uint8) from a camera ahead of the robot
+        and to its right (40 deg off its nose, 25 deg above), following its
+        position and heading, so a turn does not turn the view (tiny
+        software renderer: no GPU needed)."""
         p = self._p
         pos, orn = p.getBasePositionAndOrientation(self._body)
         m = self._c_matrix(orn)
