@@ -89,7 +89,16 @@ def main(argv: Optional[List[str]] = None) -> int:
     if module is None:
         print(name, file=sys.stderr)
         return 2
-    return int(importlib.import_module(module).main(rest) or 0)
+    try:
+        return int(importlib.import_module(module).main(rest) or 0)
+    except KeyboardInterrupt:
+        # Ctrl-C before a command took it over (while Python imports it) or in
+        # a command with nothing to save: one line, no traceback.  The long
+        # commands save their finished work themselves (train: --resume;
+        # compare, sweep: the same command again).
+        print(f"needsbot {name}: interrupted (Ctrl-C); finished work is kept; run the "
+              f"same command again to continue", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

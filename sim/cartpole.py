@@ -300,6 +300,12 @@ class NativeEngine:
         self.env = ffi.new("cp_env *")
         _check(lib.cp_env_init(self.env, task.to_c(), seed), "cp_env_init")
 
+    def skip(self, n: int) -> None:
+        """Draw past ``n`` episodes' start states (a resumed run: the task RNG
+        then stands where it stood after them)."""
+        for _ in range(n):
+            lib.cp_env_reset(self.env)
+
     def run(self, agent, log: EpisodeLog, first: int, n: int) -> None:
         """Train ``agent`` for ``n`` episodes, filling log[first:first+n]."""
         if _is_needs(agent):
@@ -404,6 +410,8 @@ class GymEngine:
         self.x = ffi.new("double[2]")
         self.prev = ffi.new("double[4]")
         self.before = ffi.new("nl_stats *")
+
+    skip = NativeEngine.skip    # the same task RNG (cp_env) draws the start states
 
     def run(self, agent, log: EpisodeLog, first: int, n: int) -> None:
         if first < 0 or n < 0 or first + n > log.capacity:

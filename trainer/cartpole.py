@@ -9,6 +9,12 @@ settings give the same bytes), ``OUT/summary.json``, ``OUT/config.toml``
 (every setting used, loadable with ``--config``) and ``OUT/policy.nlp`` (the
 trained agent in the core's policy format).
 
+Ctrl-C stops at the next whole chunk of episodes (no episode is ever cut),
+saves the agent and the finished episodes (``OUT/checkpoint.npz``, then
+``OUT/policy.nlp``) and exits with status 130; ``--resume OUT`` continues
+to the very bytes an uninterrupted run writes (the task RNG is drawn past
+the finished episodes' start states, the agent's RNG is in policy.nlp).
+
 Every algorithm parameter of the spec, the task and the discretiser is an
 option; ``--config FILE.toml`` sets any of them by their option name with
 underscores (``r_max = 0.9``, ``lambda = 0.2``, ``theta_bins = 8``; tables
@@ -133,7 +139,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run seed: agent RNG and the task's initial states")
     p.add_argument("--engine", choices=("native", "gym"), default="native",
                    help="native: episodes in C; gym: a Gymnasium env stepped from Python")
-    p.add_argument("--out", type=str, required=True, help="output directory")
+    p.add_argument("--out", type=str, default=None,
+                   help="output directory (required unless --resume)")
+    p.add_argument("--resume", type=str, default=None,
+                   help="continue the run Ctrl-C stopped in this directory (its "
+                        "config.toml gives every setting)")
     p.add_argument("--config", type=str, default=None,
                    help="TOML file of option values (keys: option names with underscores)")
     p.add_argument("--no-progress", dest="progress", action="store_false",
@@ -228,14 +238,27 @@ def train(s: Dict[str, Any], show_progress: bool = False, desc: Optional[str] = 
     """Run one training: returns (EpisodeLog, agent).  Deterministic in s."""
     validate_settings(s)
     agent = make_agent(s)
+    log = EpisodeLog(s["episodes"])
+    run_episodes(s, agent, log, 0, show_progress, desc)
+    return log, agent
+
+
+def run_episodes(s: Dict[str, Any], agent, log: EpisodeLog, first: int,
+                 show_progress: bool = False, desc: Optional[str] = None,
+                 stop=None) -> int:
+    """Train ``agent`` on episodes ``first`` .. ``s["episodes"] - 1`` (the
+    first ``first`` are done: their start states are drawn past), filling
+    ``log``; ``stop()`` is asked between chunks of whole episodes.  Returns
+    the episodes done (all of them unless stop() said stop)."""
     engine = make_engine(s["engine"], task_config(s), s["seed"])
+    engine.skip(first)
     n = s["episodes"]
-    log = EpisodeLog(n)
     chunk = max(1, min(1000, n // 100)) if s["engine"] == "native" else 1
     bar = ex.progress(n, desc or f"{s['algo']} seed {s['seed']}", enabled=show_progress)
+    bar.update(first)
+    done = first
     try:
-        done = 0
-        while done < n:
+        while done < n and not (stop is not None and stop()):
             k = min(chunk, n - done)
             engine.run(agent, log, done, k)
             done += k
@@ -247,7 +270,47 @@ def train(s: Dict[str, Any], show_progress: bool = False, desc: Optional[str] = 
         close = getattr(engine, "close", None)
         if close:
             close()
-    return log, agent
+    return done
+
+
+def save_checkpoint(out: Path, log: EpisodeLog, agent, done: int) -> None:
+    """A stopped run: the log of its ``done`` finished episodes
+    (checkpoint.npz), then the agent (policy.nlp), each replaced atomically;
+    a kill between the two leaves more episodes in the log than in the
+    agent, which --resume cuts back."""
+    import io
+    buf = io.BytesIO()
+    np.savez(buf, episodes_done=np.int64(done),
+             **{name: arr[:done] for name, arr in log.arrays.items()})
+    ex.write_atomic(out / "checkpoint.npz", buf.getvalue())
+    agent.save(str(out / "policy.nlp"))
+
+
+def load_checkpoint(s: Dict[str, Any], out: Path):
+    """(EpisodeLog with the finished episodes, agent, episodes done) of a
+    run save_checkpoint stopped; ValueError naming the file and the fix."""
+    from needsbot.core.nl import PolicyError, load_policy
+    ck, pol = out / "checkpoint.npz", out / "policy.nlp"
+    fix = f"start afresh: needsbot train cartpole --config {out / 'config.toml'} --out NEW_DIR"
+    try:
+        agent = load_policy(pol)
+        with np.load(ck) as z:
+            done = int(z["episodes_done"])
+            arrays = {name: z[name] for name, _, _ in LOG_FIELDS}
+    except FileNotFoundError as e:
+        raise ValueError(f"--resume {out}: {Path(e.filename).name} is missing: not a stopped "
+                         f"cart-pole run; {fix}") from None
+    except (PolicyError, OSError, KeyError, ValueError) as e:
+        raise ValueError(f"--resume {out}: the checkpoint does not load ({e}); {fix}") from None
+    want = "needs" if s["algo"] == "nl" else "ql"
+    if agent.kind != want or agent.episode > done:
+        raise ValueError(f"--resume {out}: policy.nlp ({agent.kind}, {agent.episode} episodes) "
+                         f"does not match checkpoint.npz ({s['algo']}, {done} episodes); {fix}")
+    done = agent.episode            # a kill after checkpoint.npz, before policy.nlp
+    log = EpisodeLog(s["episodes"])
+    for name, arr in arrays.items():
+        log.arrays[name][:done] = arr[:done]
+    return log, agent, done
 
 
 def episode_columns(log: EpisodeLog, algo: str) -> Dict[str, Any]:
@@ -347,22 +410,58 @@ def settings_toml(s: Dict[str, Any], per_run: bool = True) -> str:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
+    with ex.StopRequest() as ctrl_c:    # from here on Ctrl-C only asks to stop
+        return _main(argv, ctrl_c)
+
+
+def _main(argv, ctrl_c) -> int:
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
-    ns = ex.parse_args_with_config(parser, argv,
-                                   validate=lambda n: validate_settings(settings_from_args(n)))
-    s = settings_from_args(ns)
-    out = Path(ns.out)
-    if out.exists() and not out.is_dir():
-        parser.error(f"--out {ns.out!r} is a file; give a directory")
-    out.mkdir(parents=True, exist_ok=True)
+    ns = parser.parse_args(argv)
+    if ns.resume:
+        out = Path(ns.resume)
+        cfg = out / "config.toml"
+        if not cfg.is_file():
+            parser.error(f"--resume {out}: no config.toml there (not a cart-pole run "
+                         f"directory)")
+        if (out / "summary.json").is_file() and not (out / "checkpoint.npz").exists():
+            print(f"{out}: run already complete")
+            return 0
+        ns = ex.parse_args_with_config(parser, ["--config", str(cfg), "--out", str(out)],
+                                       validate=lambda n: validate_settings(settings_from_args(n)))
+        s = settings_from_args(ns)
+        try:
+            log, agent, first = load_checkpoint(s, out)
+        except ValueError as e:
+            parser.error(str(e))
+        ns.progress = parser.parse_args(argv).progress
+    else:
+        ns = ex.parse_args_with_config(parser, argv,
+                                       validate=lambda n: validate_settings(settings_from_args(n)))
+        if not ns.out:
+            parser.error("--out DIR is required (or --resume DIR)")
+        s = settings_from_args(ns)
+        out = Path(ns.out)
+        if out.exists() and not out.is_dir():
+            parser.error(f"--out {ns.out!r} is a file; give a directory")
+        out.mkdir(parents=True, exist_ok=True)
+        ex.write_text(out / "config.toml", settings_toml(s))   # first: --resume needs it
+        agent, log, first = make_agent(s), EpisodeLog(s["episodes"]), 0
     t0, c0 = time.perf_counter(), time.process_time()
-    log, agent = train(s, show_progress=ns.progress)
+    done = run_episodes(s, agent, log, first, show_progress=ns.progress, stop=ctrl_c)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    if done < s["episodes"]:
+        save_checkpoint(out, log, agent, done)
+        print(f"{s['algo']} seed {s['seed']} ({s['engine']}): stopped by Ctrl-C after {done} "
+              f"of {s['episodes']} episodes; continue with: needsbot train cartpole "
+              f"--resume {out}")
+        return 130
     summary = write_run(s, out, log)
-    ex.write_text(out / "config.toml", settings_toml(s))
     agent.save(str(out / "policy.nlp"))
-    steps = int(log["actions"].sum())
+    for stale in (out / "checkpoint.npz", out / "policy.nlp.bak"):
+        if stale.exists():
+            stale.unlink()
+    steps = int(log["actions"][first:].sum())
     print(f"{s['algo']} seed {s['seed']} ({s['engine']}): {summary['successes']} successes, "
           f"{summary['falls']} falls in {s['episodes']} episodes; first success "
           f"{summary['first_success']}; last {WINDOW}: "

@@ -9,7 +9,9 @@
   (:func:`mean_ci`), success rate per window of episodes
   (:func:`window_rates`), first success, ...;
 * tqdm progress bars (:func:`progress`) and Markdown report pieces
-  (:func:`md_table`, :func:`write_text`).
+  (:func:`md_table`, :func:`write_text`);
+* Ctrl-C as a request to stop at the next safe point (:class:`StopRequest`)
+  and files replaced atomically (:func:`write_atomic`).
 
 Nothing here knows a task; everything takes plain arrays and dicts.
 """
@@ -33,9 +35,9 @@ except ModuleNotFoundError:  # pragma: no cover - 3.9 / 3.10
 
 __all__ = [
     "ConfigError", "load_toml_config", "parse_args_with_config", "csv_list",
-    "write_csv", "write_json", "read_json", "write_text", "to_jsonable", "toml_value",
+    "csv_text", "write_csv", "write_json", "read_json", "write_text", "to_jsonable", "toml_value",
     "t_quantile", "mean_ci", "window_rates", "first_success", "mean_or_none",
-    "progress", "md_table", "fmt_ci",
+    "progress", "md_table", "fmt_ci", "StopRequest", "write_atomic",
 ]
 
 
@@ -198,22 +200,31 @@ def _fmt(v) -> str:
     return str(v)
 
 
-def write_csv(path, columns: Mapping[str, Sequence]) -> None:
-    """Write equal-length columns as CSV (header row first).  Floats are
+def csv_text(columns: Mapping[str, Sequence], what: str = "csv") -> str:
+    """Equal-length columns as CSV text (header row first).  Floats are
     written with repr() (shortest exact form) and NaN/None as empty cells,
     so the same data always gives the same bytes."""
     names = list(columns)
     cols = [list(columns[n]) for n in names]
     lengths = {len(c) for c in cols}
     if len(lengths) > 1:
-        raise ValueError(f"write_csv({path}): columns differ in length: "
+        raise ValueError(f"write_csv({what}): columns differ in length: "
                          + ", ".join(f"{n}={len(c)}" for n, c in zip(names, cols)))
+    lines = [",".join(names)] + [",".join(_fmt(v) for v in row) for row in zip(*cols)]
+    return "\n".join(lines) + "\n"
+
+
+def write_csv(path, columns: Mapping[str, Sequence], atomic: bool = False) -> None:
+    """Write equal-length columns as CSV (see :func:`csv_text`); ``atomic``
+    replaces the file with :func:`write_atomic` (checkpoints)."""
     path = Path(path)
+    text = csv_text(columns, str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
+    if atomic:
+        write_atomic(path, text.encode())
+        return
     with open(path, "w", newline="") as f:
-        f.write(",".join(names) + "\n")
-        for row in zip(*cols):
-            f.write(",".join(_fmt(v) for v in row) + "\n")
+        f.write(text)
 
 
 def to_jsonable(obj):
@@ -263,6 +274,61 @@ def write_text(path, text: str) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text if text.endswith("\n") else text + "\n")
+
+
+def write_atomic(path, data: bytes) -> None:
+    """Replace ``path`` by ``data`` atomically: written to ``path.tmp``,
+    fsynced, renamed over ``path``, the directory fsynced; a kill at any
+    point leaves the old file or the new one, never a torn one."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+class StopRequest:
+    """Ctrl-C (SIGINT) as a request to stop, polled at safe points.
+
+    Inside ``with StopRequest() as stop:`` a SIGINT only sets a flag, so
+    it can never land inside a half-done step (an episode's learning, a
+    checkpoint being written, a C call); the loop asks ``stop()`` where
+    stopping is safe, saves the state of its last finished unit of work
+    and exits.  Nothing is installed outside the main thread or where
+    SIGINT is ignored (a pool worker, whose driver stops it), so there
+    Ctrl-C keeps its usual meaning."""
+
+    def __init__(self) -> None:
+        self.signum: Optional[int] = None
+        self._old = None
+
+    def __call__(self) -> bool:
+        """True once SIGINT arrived."""
+        return self.signum is not None
+
+    def _handler(self, signum, frame) -> None:
+        self.signum = signum
+
+    def __enter__(self) -> "StopRequest":
+        import signal
+        import threading
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+            self._old = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import signal
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+            self._old = None
 
 
 # ---- statistics ---------------------------------------------------------------

@@ -27,9 +27,15 @@ Writes into OUT:
 * ``training.png``: per-episode actions of successes, final distance, falls;
 * ``checkpoint.json``: how far the run got (for ``--resume``).
 
-Ctrl-C ends the running episode early (logged with ``interrupted = 1``),
-saves everything and exits; ``--resume OUT`` continues from there (the
-agent, its RNG and its tables are in policy.nlp).
+Ctrl-C stops the run at the next action: the episode it cut is dropped
+(the agent, RNG included, goes back to where that episode began), the
+state of the last finished episode is saved (policy.nlp and episodes.csv,
+each replaced atomically, a second Ctrl-C changes nothing) and the command
+exits with status 130; ``--resume OUT`` then continues to the very bytes an
+uninterrupted run of the same settings writes: every episode's randomness
+comes from its own seed (run seed x 100003 + episode), the agent's from
+policy.nlp.  The ``interrupted`` column is kept for the file format; it is
+0 in every row since no cut episode is written.
 """
 from __future__ import annotations
 
@@ -272,9 +278,10 @@ def run_episode(task: Task, agent, algo: str, env_seed: Optional[int],
     sensing, the needs agent's decision or the Q-learner's primitive, limits,
     pulse counts); the simulator judges ground truth (a fall, success at
     goal_m) and the controller's action limit truncates.  Returns the
-    episode's row (without 'episode').  ``record`` gets (t, x, y, z, roll,
-    pitch, targets...) per action; ``frames`` RGB frames every
-    ``frame_every`` actions."""
+    episode's row (without 'episode'), or None when ``stop_flag()`` said
+    stop before the episode ended (the agent is then mid-episode: the caller
+    drops it).  ``record`` gets (t, x, y, z, roll, pitch, targets...) per
+    action; ``frames`` RGB frames every ``frame_every`` actions."""
     env = task.env
     ctl, c = env.controller, env.controller.c
     env.start(env_seed)
@@ -282,7 +289,6 @@ def run_episode(task: Task, agent, algo: str, env_seed: Optional[int],
     L = ffi.new("double[2]", [1.0, 1.5])
     dom = [0, 0]
     decisions = composed = 0
-    interrupted = False
     if algo == "nl":
         dec_ptr = lib.nl_last_decision(agent._a)
     else:
@@ -293,46 +299,42 @@ def run_episode(task: Task, agent, algo: str, env_seed: Optional[int],
     t = 0.0
     n = 0
     x_m, y_m, _, fell, success = truth()
-    try:
-        while True:
-            # a primitive is due at this tick
-            if algo == "nl":
-                ctl.decide()
-                if dec_ptr.decided:
-                    decisions += 1
-                    composed += dec_ptr.composed
-                dom[dec_ptr.needs.dominant] += 1
-            else:
-                ctl.apply(agent.act(c.key, reward))
-                lib.nl_needs_eval(c.x, 2, L, 0.8, 10.0, needs_out)
-                dom[needs_out.dominant] += 1
+    while True:
+        # a primitive is due at this tick
+        if algo == "nl":
+            ctl.decide()
+            if dec_ptr.decided:
+                decisions += 1
+                composed += dec_ptr.composed
+            dom[dec_ptr.needs.dominant] += 1
+        else:
+            ctl.apply(agent.act(c.key, reward))
+            lib.nl_needs_eval(c.x, 2, L, 0.8, 10.0, needs_out)
+            dom[needs_out.dominant] += 1
+        status = tick()
+        while status == HOLD:
             status = tick()
-            while status == HOLD:
-                status = tick()
-            n += 1
-            t += ticks_dt
-            x_m, y_m, z_m, fell, success = truth()
-            if algo != "nl":
-                reward = lib.nl_quad_ql_reward(c.progress_m - progress, fell)
-                progress = c.progress_m
-            if record is not None:
-                record.append((t, x_m, y_m, z_m, c.obs.roll, c.obs.pitch, *c.targets))
-            if frames is not None and frame_every and n % frame_every == 0:
-                frames.append(env.render_frame())
-            if fell or success or status == LIMIT:
-                break
-            if stop_flag is not None and stop_flag():
-                interrupted = True
-                break
-    except KeyboardInterrupt:
-        interrupted = True
+        n += 1
+        t += ticks_dt
+        x_m, y_m, z_m, fell, success = truth()
+        if algo != "nl":
+            reward = lib.nl_quad_ql_reward(c.progress_m - progress, fell)
+            progress = c.progress_m
+        if record is not None:
+            record.append((t, x_m, y_m, z_m, c.obs.roll, c.obs.pitch, *c.targets))
+        if frames is not None and frame_every and n % frame_every == 0:
+            frames.append(env.render_frame())
+        if fell or success or status == LIMIT:
+            break
+        if stop_flag is not None and stop_flag():
+            return None     # cut: the caller drops this episode, unlearnt
     if algo == "nl":
         ctl.end_episode(fell)
     else:
         agent.end_episode(c.key, reward, terminal=bool(fell or success))
     total = max(1, sum(dom))
     row = {"success": int(bool(success)), "fell": int(fell),
-           "interrupted": int(interrupted), "actions": n,
+           "interrupted": 0, "actions": n,
            "final_distance_m": float(x_m), "final_progress_m": float(c.progress_m),
            "final_y_m": float(y_m), "time_s": float(t),
            "basic_share": dom[0] / total, "growth_share": dom[1] / total,
@@ -365,7 +367,16 @@ def summarize(rows: List[Dict[str, Any]]) -> Dict[str, Any]:
 
 
 def _write_rows(out: Path, rows):
-    ex.write_csv(out / "episodes.csv", {c: [r[c] for r in rows] for c in COLUMNS})
+    ex.write_csv(out / "episodes.csv", {c: [r[c] for r in rows] for c in COLUMNS},
+                 atomic=True)
+
+
+def _checkpoint(out: Path, agent, rows) -> None:
+    """episodes.csv, then policy.nlp (each replaced atomically): a kill
+    between the two leaves more rows than the policy's episodes, which
+    --resume cuts back (the episodes are recomputed to the same rows)."""
+    _write_rows(out, rows)
+    agent.save(out / "policy.nlp")
 
 
 def _read_rows(path: Path) -> List[Dict[str, Any]]:
@@ -406,7 +417,17 @@ def plot_training(rows, path: Path, title: str = "") -> None:
 
 def train(s: Dict[str, Any], out: Path, progress: bool = True, resume: bool = False,
           plot: bool = True, stop_flag=None) -> Dict[str, Any]:
-    """Train (or resume) one run into ``out``; returns the summary dict."""
+    """Train (or resume) one run into ``out``; returns the summary dict.
+
+    Stops early, keeping the state of the last finished episode (see the
+    module doc), when Ctrl-C arrives (main thread, SIGINT not ignored) or
+    ``stop_flag()`` returns True (polled after every action)."""
+    with ex.StopRequest() as ctrl_c:
+        stop = ctrl_c if stop_flag is None else (lambda: ctrl_c() or stop_flag())
+        return _train(s, out, progress, resume, plot, stop)
+
+
+def _train(s, out: Path, progress: bool, resume: bool, plot: bool, stop) -> Dict[str, Any]:
     from needsbot.core.task import write_task_ini
 
     from needsbot.core.robot import load_robot
@@ -419,12 +440,16 @@ def train(s: Dict[str, Any], out: Path, progress: bool = True, resume: bool = Fa
         agent = (NeedsAgent if s["algo"] == "nl" else QAgent).load(policy)
         if (out / "episodes.csv").exists():
             rows = _read_rows(out / "episodes.csv")
+        if len(rows) > agent.episode:   # killed between episodes.csv and policy.nlp
+            rows = rows[:agent.episode]
         if agent.episode != len(rows):
             raise ValueError(f"{out}: policy.nlp has {agent.episode} episodes but episodes.csv "
                              f"{len(rows)}: the checkpoint is inconsistent; start afresh")
     else:
+        ex.write_json(out / "settings.json", s)     # first: --resume needs it
         agent = make_agent(s, PrimitiveSet(load_robot(), s["primitives"],
                                            prim_overrides(s)).count)
+        _checkpoint(out, agent, rows)
     task = Task(s, agent)
     ex.write_json(out / "settings.json", s)
     write_task_ini(out / "policy.ini", task.sensing, task.prims,
@@ -438,29 +463,30 @@ def train(s: Dict[str, Any], out: Path, progress: bool = True, resume: bool = Fa
     interrupted = False
     try:
         for e in range(len(rows), s["episodes"]):
+            if stop():
+                interrupted = True
+                break
+            start = agent.to_bytes()    # the agent as this episode begins (RNG included)
             row = run_episode(task, agent, s["algo"], env_seed=s["seed"] * 100003 + e,
-                              stop_flag=stop_flag)
+                              stop_flag=stop)
+            if row is None:             # cut by Ctrl-C: dropped, the agent restored
+                agent = type(agent).from_bytes(start)
+                interrupted = True
+                break
             row["episode"] = e
             rows.append(row)
             bar.update(1)
             n_succ = sum(r["success"] for r in rows)
             bar.set_postfix(succ=n_succ, falls=sum(r["fell"] for r in rows),
                             dist=f"{row['final_distance_m']:.2f}")
-            if row["interrupted"]:
-                interrupted = True
-                break
             if s["checkpoint_every"] and (e + 1) % s["checkpoint_every"] == 0:
-                agent.save(policy)
-                _write_rows(out, rows)
-    except KeyboardInterrupt:
-        interrupted = True
+                _checkpoint(out, agent, rows)
     finally:
         bar.close()
-    agent.save(policy)
+    _checkpoint(out, agent, rows)
     for bak in (out / "policy.nlp.bak",):
         if bak.exists():
             bak.unlink()
-    _write_rows(out, rows)
     summary = {
         "task": "quadruped", "algo": s["algo"], "seed": s["seed"],
         "primitive_set": s["primitives"], "primitive_count": task.prims.count,
@@ -487,6 +513,11 @@ def train(s: Dict[str, Any], out: Path, progress: bool = True, resume: bool = Fa
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
+    with ex.StopRequest() as ctrl_c:    # from here on Ctrl-C only asks to stop
+        return _main(argv, ctrl_c)
+
+
+def _main(argv, ctrl_c) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     ns = parser.parse_args(argv)
@@ -511,11 +542,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         out = Path(ns.out)
         s = settings_from_args(ns)
         resume = False
-    summary = train(s, out, progress=ns.progress, resume=resume, plot=ns.plot)
+    summary = train(s, out, progress=ns.progress, resume=resume, plot=ns.plot,
+                    stop_flag=ctrl_c)
     r = summary["results"]
     state = "complete" if summary["complete"] else (
-        f"interrupted after {r['episodes']} episodes; continue with: "
-        f"needsbot train quadruped --resume {out}")
+        f"stopped by Ctrl-C after {r['episodes']} finished episodes (a cut episode is "
+        f"dropped); continue with: needsbot train quadruped --resume {out}")
     print(f"quadruped {s['algo']} ({s['primitives']} primitives) seed {s['seed']}: "
           f"{r.get('successes', 0)}/{r['episodes']} successes, first at "
           f"{r.get('first_success')}, falls {r.get('falls', 0)}, mean final distance "

@@ -25,7 +25,9 @@ says what to do).
 A worker that dies (killed, out of memory, a crashed node) is reported on
 stderr and its run is submitted again, up to ``retries`` more times; a job
 that raises fails that run alone (reported at the end, the other runs go
-on).  Ctrl-C stops the workers; every finished run is kept.  Progress is
+on).  Ctrl-C stops the workers at the runner's next turn (within 0.2 s,
+never inside a commit); every finished run is kept, and the same command
+then runs the rest to the same bytes.  Progress is
 one tqdm bar over all workers.
 """
 from __future__ import annotations
@@ -400,38 +402,44 @@ def run_all(runs: Sequence[Run], store: RunStore, backend, desc: str = "runs",
     inflight: Dict[Any, Run] = {}
     queue = list(reversed(todo))
     window = 2 * backend.workers    # runs in flight: every worker busy, one more queued
-    try:
-        while queue or inflight:
-            while queue and len(inflight) < window:
-                r = queue.pop()
-                attempts[r.name] = attempts.get(r.name, 0) + 1
-                inflight[backend.submit(r)] = r
-            for h, kind, value in backend.poll(list(inflight), timeout=1.0):
-                r = inflight.pop(h)
-                if kind == "ok":
-                    files, meta = value
-                    store.commit(r, files, dict(meta, attempts=attempts[r.name],
-                                                backend=backend.name))
-                    report.finished.append(r.name)
-                    bar.update(1)
-                elif kind == "died" and attempts[r.name] <= retries:
-                    report.retried[r.name] = report.retried.get(r.name, 0) + 1
-                    _say(f"{desc}: {value} with run {r.name} in flight; submitting it "
-                         f"again (attempt {attempts[r.name] + 1} of {retries + 1})", bar)
-                    queue.append(r)
-                else:
-                    why = value if kind == "error" else f"{value}; gave up after " \
-                                                         f"{attempts[r.name]} attempts"
-                    report.failed[r.name] = why
-                    _say(f"{desc}: run {r.name} failed: {why}", bar)
-                    bar.update(1)
-                bar.set_postfix(retried=sum(report.retried.values()), failed=len(report.failed),
-                                refresh=False)
-    except KeyboardInterrupt:
-        report.interrupted = True
-        backend.cancel(list(inflight))
-    finally:
-        bar.close()
+    # Ctrl-C only sets a flag (ex.StopRequest), so it never lands inside a commit:
+    # the loop stops at its next turn, keeps every run committed and stops the rest.
+    with ex.StopRequest() as stop:
+        try:
+            while (queue or inflight) and not stop():
+                while queue and len(inflight) < window:
+                    r = queue.pop()
+                    attempts[r.name] = attempts.get(r.name, 0) + 1
+                    inflight[backend.submit(r)] = r
+                for h, kind, value in backend.poll(list(inflight), timeout=0.2):
+                    r = inflight.pop(h)
+                    if kind == "ok":
+                        files, meta = value
+                        store.commit(r, files, dict(meta, attempts=attempts[r.name],
+                                                    backend=backend.name))
+                        report.finished.append(r.name)
+                        bar.update(1)
+                    elif kind == "died" and attempts[r.name] <= retries:
+                        report.retried[r.name] = report.retried.get(r.name, 0) + 1
+                        _say(f"{desc}: {value} with run {r.name} in flight; submitting it "
+                             f"again (attempt {attempts[r.name] + 1} of {retries + 1})", bar)
+                        queue.append(r)
+                    else:
+                        why = value if kind == "error" else f"{value}; gave up after " \
+                                                             f"{attempts[r.name]} attempts"
+                        report.failed[r.name] = why
+                        _say(f"{desc}: run {r.name} failed: {why}", bar)
+                        bar.update(1)
+                    bar.set_postfix(retried=sum(report.retried.values()),
+                                    failed=len(report.failed), refresh=False)
+            if stop():
+                report.interrupted = True
+                backend.cancel(list(inflight))
+        except KeyboardInterrupt:   # no flag handler (not the main thread)
+            report.interrupted = True
+            backend.cancel(list(inflight))
+        finally:
+            bar.close()
     report.wall_s = time.perf_counter() - t0
     return report
 

@@ -47,8 +47,12 @@ def test_same_seed_same_bytes(tmp_path):
 
 
 def test_interrupt_and_resume(tmp_path):
-    out = tmp_path / "run"
+    """A stop in the middle of episode 2 drops that episode; --resume then
+    writes what an uninterrupted run writes (tests/trainer/test_sigint_resume.py
+    does this with real SIGINTs)."""
     s = tq.default_settings(episodes=4, max_actions=30, seed=2)
+    tq.train(s, tmp_path / "ref", progress=False, plot=False)
+    out = tmp_path / "run"
     calls = {"n": 0}
 
     def stop():  # "Ctrl-C" in the middle of episode 2
@@ -58,12 +62,14 @@ def test_interrupt_and_resume(tmp_path):
     summary = tq.train(s, out, progress=False, plot=False, stop_flag=stop)
     assert not summary["complete"]
     rows = _rows(out / "episodes.csv")
-    assert rows[-1]["interrupted"] == "1" and len(rows) < 4
+    assert len(rows) == 1 and rows[-1]["interrupted"] == "0"
     rc = needsbot_main(["train", "quadruped", "--resume", str(out), "--no-progress", "--no-plot"])
     assert rc == 0
     rows = _rows(out / "episodes.csv")
     assert [int(r["episode"]) for r in rows] == list(range(4))
     assert json.loads((out / "summary.json").read_text())["complete"]
+    for f in ("policy.nlp", "episodes.csv"):
+        assert (out / f).read_bytes() == (tmp_path / "ref" / f).read_bytes(), f
 
 
 def test_bad_option_named(capsys):
