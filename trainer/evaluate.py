@@ -144,14 +144,19 @@ def evaluate(policy: Path, episodes: int = 20, seed: Optional[int] = None,
     from needsbot.core.task import read_task_ini
     from needsbot.trainer.quadruped import Task, default_settings, run_episode
 
+    from needsbot.core.nl import policy_info
+    from needsbot.core.task import check_policy
+
     policy = Path(policy)
     settings = Path(settings) if settings else policy.parent / "policy.ini"
     out = Path(out) if out else policy.parent / "eval"
-    out.mkdir(parents=True, exist_ok=True)
-    agent, algo = load_agent(policy)
+    # Every check before anything runs or is written (a bad file leaves no folder).
+    info = policy_info(policy)
     robot = load_robot()
     sensing, prims, extra = read_task_ini(settings, robot)
     tr = extra.get("trainer", {})
+    check_policy(info, prims, policy, settings, tr)
+    agent, algo = load_agent(policy)
     seed = int(tr.get("seed", 0)) if seed is None else seed
     s = default_settings(algo=algo, primitives=prims.name, max_actions=max_actions,
                          servo_calibration=tr.get("servo_calibration", "default"),
@@ -183,6 +188,7 @@ def evaluate(policy: Path, episodes: int = 20, seed: Optional[int] = None,
         bar.update(1)
     bar.close()
     task.close()
+    out.mkdir(parents=True, exist_ok=True)
     summary = {
         "policy": str(policy), "algo": algo, "primitive_set": prims.name,
         "episodes": episodes, "seed_base": base, "imu_noise": imu_noise,

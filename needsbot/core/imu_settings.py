@@ -12,12 +12,12 @@ the section, the key, the problem and the fix.
 """
 from __future__ import annotations
 
-import configparser
 import os
 from dataclasses import dataclass, field
 from typing import List, Tuple
 
 from needsbot.core._nl import ffi, lib
+from needsbot.core.ini import IniError, parse_ini
 from needsbot.core.mpu import TYPES
 
 
@@ -93,28 +93,22 @@ class ImuSettings:
         return parse_imu_settings(text, str(path))
 
 
-def _items(text: str, where: str) -> List[Tuple[str, str, str]]:
-    # inih's rules: ';' and '#' start a comment line, ' ;' an inline one;
-    # names keep their case; a repeated key sets the value again.
-    cp = configparser.ConfigParser(interpolation=None, inline_comment_prefixes=(";",),
-                                   strict=False)
-    cp.optionxform = str
+def _items(text: str, where: str) -> List[Tuple[str, str, str, int]]:
+    # As the firmware reads it (needsbot.core.ini: no section or key twice).
     try:
-        cp.read_string(text, source=where)
-    except configparser.Error as e:
-        raise ImuSettingsError(f"{where}: not a valid INI file ({e.message.splitlines()[0]}); "
-                               "fix it, or delete it to start again with defaults") from None
-    return [(s, k, v) for s in cp.sections() for k, v in cp[s].items()]
+        return parse_ini(text, where)
+    except IniError as e:
+        raise ImuSettingsError(str(e)) from None
 
 
 def parse_imu_settings(text: str, where: str) -> ImuSettings:
     """Settings from the text of an imu.ini (``where`` names it in errors)."""
     c = _c_defaults()
-    for section, key, value in _items(text, where):
+    for section, key, value, line in _items(text, where):
         st = lib.nl_imu_cfg_set(c, section.encode(), key.encode(), value.encode())
         if st != lib.NL_IMU_OK:
             raise ImuSettingsError(
-                f"{where}: [{section}] {key} = {value}: {_cstr(lib.nl_imu_strerror(st))}; fix: "
+                f"{where}:{line}: [{section}] {key} = {value}: {_cstr(lib.nl_imu_strerror(st))}; fix: "
                 f"{_cstr(lib.nl_imu_cfg_rule(section.encode(), key.encode()))}")
     return ImuSettings(type=TYPES[c.type], bus=c.bus, address=c.address,
                        sample_rate_hz=c.sample_rate_hz, gyro_range_dps=c.gyro_range_dps,

@@ -1,15 +1,15 @@
 """The robot description (shared/robot.ini) in Python.
 
-robot.ini is read with ``configparser`` and every key is handed to the C key
-table ``nl_quad_robot_set`` (shared/nl_quad.c), the same one the firmware's
-inih handler calls, so Python and C accept exactly the same files.  Errors
-name the file, the section, the key and the fix.  The simulator builds
+robot.ini is read by the firmware's rules (needsbot.core.ini: no section or
+key twice) and every key is handed to the C key table ``nl_quad_robot_set``
+(shared/nl_quad.c), the same one the firmware's inih handler calls, so
+Python and C accept exactly the same files.  Errors name the file, the
+line, the section, the key and the fix, in one line.  The simulator builds
 its URDF from it (needsbot.sim.quadruped.urdf); the bring-up tools read
 joint limits and channels from it.
 """
 from __future__ import annotations
 
-import configparser
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +17,7 @@ from typing import List, Optional, Sequence, Tuple
 
 from needsbot import data_file
 from needsbot.core._nl import ffi, lib
+from needsbot.core.ini import IniError, read_ini, with_fix
 
 #: the project's robot description, shipped with the package
 DEFAULT_ROBOT_INI = data_file("robot.ini")
@@ -92,30 +93,31 @@ def load_robot(path: Optional[os.PathLike] = None) -> Robot:
     """
     path = Path(path) if path is not None else DEFAULT_ROBOT_INI
     if not path.is_file():
-        raise RobotConfigError(f"{path}: robot description not found; pass the path "
+        raise RobotConfigError(f"{path}: robot description not found; fix: pass the path "
                                f"of a robot.ini (the project's is {DEFAULT_ROBOT_INI})")
-    cp = configparser.ConfigParser(interpolation=None, inline_comment_prefixes=None,
-                                   comment_prefixes=(";", "#"), strict=True)
     try:
-        cp.read(path)
-    except configparser.Error as e:
-        raise RobotConfigError(f"{path}: not a valid INI file: {e}") from None
+        _, items = read_ini(path, "robot description",
+                            f"pass the path of a robot.ini (the project's is {DEFAULT_ROBOT_INI})")
+    except IniError as e:
+        raise RobotConfigError(str(e)) from None
     c = ffi.new("nl_quad_robot *")
     lib.nl_quad_robot_init(c)
-    for section in cp.sections():
-        for key, value in cp[section].items():
-            st = lib.nl_quad_robot_set(c, section.encode(), key.encode(), value.encode())
-            if st == lib.NL_QUAD_ESECTION:
-                raise RobotConfigError(
-                    f"{path}: unknown section [{section}]: check its spelling (sections: robot, "
-                    f"body, leg, servo, sensors, joint.<name> with name one of "
-                    f"{', '.join(JOINT_NAMES)})")
-            if st == lib.NL_QUAD_EKEY:
-                raise RobotConfigError(
-                    f"{path}: unknown key {key!r} in [{section}]: check its spelling against "
-                    f"{DEFAULT_ROBOT_INI.name} or remove it")
-            if st != lib.NL_QUAD_OK:
-                raise RobotConfigError(f"{path}: [{section}] {key} = {value!r}: {quad_strerror(st)}")
+    sections = {it.section for it in items}
+    for section, key, value, line in items:
+        st = lib.nl_quad_robot_set(c, section.encode(), key.encode(), value.encode())
+        at = f"{path}:{line}"
+        if st == lib.NL_QUAD_ESECTION:
+            raise RobotConfigError(
+                f"{at}: unknown section [{section}]; fix: check its spelling (sections: robot, "
+                f"body, leg, servo, sensors, joint.<name> with name one of "
+                f"{', '.join(JOINT_NAMES)})")
+        if st == lib.NL_QUAD_EKEY:
+            raise RobotConfigError(
+                f"{at}: unknown key {key!r} in [{section}]; fix: check its spelling against "
+                f"{DEFAULT_ROBOT_INI.name} or remove it")
+        if st != lib.NL_QUAD_OK:
+            raise RobotConfigError(f"{at}: [{section}] {key} = {value!r}: "
+                                   f"{with_fix(quad_strerror(st))}")
     sec = ffi.new("const char **")
     key = ffi.new("const char **")
     st = lib.nl_quad_robot_check(c, sec, key)
@@ -123,11 +125,11 @@ def load_robot(path: Optional[os.PathLike] = None) -> Robot:
         where = f"[{_cstr(sec[0])}] {_cstr(key[0])}"
         if st == lib.NL_QUAD_EMISSING and _cstr(sec[0]).startswith("joint."):
             missing = _cstr(sec[0])
-            if not cp.has_section(missing):
-                raise RobotConfigError(f"{path}: missing joint section [{missing}]: every joint "
-                                       f"({', '.join(JOINT_NAMES)}) needs channel, lower_rad, "
-                                       f"upper_rad, rest_rad")
-        raise RobotConfigError(f"{path}: {where}: {quad_strerror(st)}")
+            if missing not in sections:
+                raise RobotConfigError(f"{path}: missing joint section [{missing}]; fix: add "
+                                       f"it: every joint ({', '.join(JOINT_NAMES)}) needs "
+                                       f"channel, lower_rad, upper_rad, rest_rad")
+        raise RobotConfigError(f"{path}: {where}: {with_fix(quad_strerror(st))}")
     return Robot(path=str(path), c=c, name=ffi.string(c.name).decode(),
                  lower=tuple(c.lower_rad), upper=tuple(c.upper_rad), rest=tuple(c.rest_rad),
                  channels=tuple(c.channel))

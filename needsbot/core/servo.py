@@ -19,7 +19,6 @@ simulated servos and the SITL bridge read them back.
 """
 from __future__ import annotations
 
-import configparser
 import os
 from dataclasses import astuple, dataclass, fields
 from pathlib import Path
@@ -27,6 +26,7 @@ from typing import List, Optional, Sequence
 
 from needsbot import data_file
 from needsbot.core._nl import ffi, lib
+from needsbot.core.ini import IniError, parse_ini
 from needsbot.core.robot import JOINT_NAMES
 
 #: the project's example calibration (nominal servos), shipped with the package
@@ -212,26 +212,19 @@ class ServoCalibration:
         return self
 
     def _parse(self, text: str, where: str) -> None:
-        # As inih reads it: keys as written (no lower-casing), a key given
-        # twice keeps the last value, ';' starts an inline comment.
-        cp = configparser.ConfigParser(interpolation=None, strict=False,
-                                       inline_comment_prefixes=(";",),
-                                       comment_prefixes=(";", "#"))
-        cp.optionxform = str
+        # As the firmware reads it (needsbot.core.ini: no section or key twice).
         try:
-            cp.read_string(text, source=where)
-        except configparser.Error as e:
-            raise ServoConfigError(f"{where}: not a valid INI file: {e}") from None
+            items = parse_ini(text, where)
+        except IniError as e:
+            raise ServoConfigError(str(e)) from None
         self.path = where
         self.c = ffi.new("nl_servo_cal *")
         lib.nl_servo_cal_init(self.c)
-        for section in cp.sections():
-            for key, value in cp[section].items():
-                st = lib.nl_servo_cal_set(self.c, section.encode(), key.encode(),
-                                          value.encode())
-                if st != lib.NL_SERVO_OK:
-                    raise ServoConfigError(f"{where}: [{section}] {key} = {value}: "
-                                           f"{strerror(st)}")
+        for section, key, value, line in items:
+            st = lib.nl_servo_cal_set(self.c, section.encode(), key.encode(), value.encode())
+            if st != lib.NL_SERVO_OK:
+                raise ServoConfigError(f"{where}:{line}: [{section}] {key} = {value}: "
+                                       f"{strerror(st)}")
         sec = ffi.new("const char **")
         key = ffi.new("const char **")
         st = lib.nl_servo_cal_check(self.c, sec, key)

@@ -10,7 +10,6 @@ INI sections the firmware's inih handler passes to ``nl_quad_task_set``.
 """
 from __future__ import annotations
 
-import configparser
 import os
 from typing import Dict, Optional, Sequence, Tuple
 
@@ -175,26 +174,79 @@ def write_task_ini(path: os.PathLike, sensing: Sensing, prims: PrimitiveSet,
         f.write("\n".join(lines) + "\n")
 
 
+def check_policy(info: Dict[str, object], prims: PrimitiveSet, policy: os.PathLike,
+                 settings: os.PathLike, trainer: Optional[Dict[str, str]] = None) -> None:
+    """TaskConfigError, naming both files and the fix, unless the policy
+    (``info``: :func:`needsbot.core.nl.policy_info`) fits the task of
+    policy.ini ``settings``: a needs-learning or Q-learning agent with one
+    primitive (action) per primitive of the set, needs learning with the
+    quadruped's 2 need levels (x = basic, growth: nl_quad_sense), and the
+    learner the [trainer] section names, if it names one.  (The firmware's
+    own check of the policies it runs is firmware/fw_agent.c.)"""
+    kind, params = info["kind"], info["params"]
+    fix = (f"fix: pass the policy.ini written beside this policy (--settings), or the "
+           f"policy trained with {settings}")
+    learner = {"needs": "nl", "ql": "ql"}[kind]
+    named = (trainer or {}).get("algo")
+    if named is not None and named != learner:
+        raise TaskConfigError(f"{policy}: holds a {'needs-learning' if learner == 'nl' else 'Q-learning'} "
+                              f"agent but {settings} [trainer] algo = {named}; {fix}")
+    count = params.n_primitives if kind == "needs" else params.n_actions
+    if count != prims.count:
+        raise TaskConfigError(f"{policy}: has {count} primitives but {settings} [primitives] "
+                              f"set = {prims.c.set} ({prims.name}) has {prims.count}"
+                              f"{' (a cart-pole policy?)' if count == 2 else ''}; {fix}")
+    if kind == "needs" and params.levels != 2:
+        raise TaskConfigError(f"{policy}: has {params.levels} need levels but the quadruped's "
+                              f"state has 2 (basic, growth); {fix}")
+
+
 def _fmt(v) -> str:
     return repr(float(v)) if isinstance(v, float) else str(v)
 
 
 def read_task_ini(path: os.PathLike, robot: Robot):
-    """(Sensing, PrimitiveSet, extra sections dict) from a policy.ini."""
-    cp = configparser.ConfigParser(interpolation=None, comment_prefixes=(";", "#"))
-    if not cp.read(path):
-        raise TaskConfigError(f"{path}: policy settings file not found (it is written beside "
-                              f"policy.nlp by needsbot train quadruped)")
-    if not cp.has_section("primitives") or not cp.has_option("primitives", "set"):
-        raise TaskConfigError(f"{path}: [primitives] set is missing")
-    sid = int(cp["primitives"]["set"])
-    if sid not in SET_NAMES:
-        raise TaskConfigError(f"{path}: [primitives] set = {sid}: use 0 (paper) or 1 (leg)")
-    name = SET_NAMES[sid]
+    """(Sensing, PrimitiveSet, extra sections dict) from a policy.ini, read
+    by the firmware's rules (needsbot.core.ini); TaskConfigError naming the
+    file, the line, the key and the fix."""
+    from needsbot.core.ini import IniError, read_ini
     try:
-        prims = PrimitiveSet(robot, name, dict(cp["primitives"]))
-        sensing = Sensing(robot, name, dict(cp["sense"]) if cp.has_section("sense") else None)
+        _, items = read_ini(path, "policy settings file",
+                            "pass the policy.ini written beside policy.nlp by needsbot "
+                            "train quadruped")
+    except IniError as e:
+        raise TaskConfigError(str(e)) from None
+    secs: Dict[str, Dict[str, str]] = {}
+    lines: Dict[Tuple[str, str], int] = {}
+    for it in items:
+        secs.setdefault(it.section, {})[it.key] = it.value
+        lines[it.section, it.key] = it.line
+    if "set" not in secs.get("primitives", {}):
+        raise TaskConfigError(f"{path}: [primitives] set is missing; fix: add set = 1 (leg) "
+                              f"or set = 0 (paper) under [primitives]")
+    text = secs["primitives"]["set"]
+    sid = int(text) if text.strip().lstrip("-").isdigit() else None
+    if sid not in SET_NAMES:
+        raise TaskConfigError(f"{path}:{lines['primitives', 'set']}: [primitives] set = "
+                              f"{text}: fix: use 0 (paper) or 1 (leg)")
+    name = SET_NAMES[sid]
+    for section in ("primitives", "sense"):
+        for key, value in secs.get(section, {}).items():
+            try:
+                if section == "primitives":
+                    PrimitiveSet(robot, name, {key: value})
+                else:
+                    Sensing(robot, name, {key: value})
+            except TaskConfigError as e:
+                why = str(e).split(": ", 1)[-1]
+                raise TaskConfigError(f"{path}:{lines[section, key]}: {why}; fix: use the "
+                                      f"policy.ini written with the policy, or a value the "
+                                      f"firmware takes (shared/nl_quad.h)") from None
+    try:
+        prims = PrimitiveSet(robot, name, secs["primitives"])
+        sensing = Sensing(robot, name, secs.get("sense"))
     except TaskConfigError as e:
-        raise TaskConfigError(f"{path}: {e}") from None
-    extra = {s: dict(cp[s]) for s in cp.sections() if s not in ("primitives", "sense")}
+        raise TaskConfigError(f"{path}: {e}; fix: use the policy.ini written with the "
+                              f"policy") from None
+    extra = {s: v for s, v in secs.items() if s not in ("primitives", "sense")}
     return sensing, prims, extra

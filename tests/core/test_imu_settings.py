@@ -47,14 +47,16 @@ def test_writer_writes_what_the_table_reads_back():
 
 
 @pytest.mark.parametrize("text,needle", [
-    ("[imu]\ngyro_range_dps = 300\n", r"x.ini: \[imu\] gyro_range_dps = 300: bad value; fix: 250, 500, 1000 or 2000"),
+    ("[imu]\ngyro_range_dps = 300\n", r"x.ini:2: \[imu\] gyro_range_dps = 300: bad value; fix: 250, 500, 1000 or 2000"),
     ("[imu]\ntype = MPU6050\n", r"\[imu\] type = MPU6050: bad value; fix: auto, mpu6050, mpu6500 or mpu9250"),
     ("[imu]\nType = auto\n", r"\[imu\] Type = auto: unknown key; fix: the keys of \[imu\] are type"),
     ("[imu]\nsample_rate_hz = 010\n", None),    # base 0, as the firmware's strtoul: 8 Hz
     ("[calibration]\ngyro_bias_x = 2\n", r"gyro_bias_x = 2: bad value; fix: a number of rad/s, -1..1"),
     ("[calibration]\ncalibrated = maybe\n", r"calibrated = maybe: bad value; fix: 0 or 1"),
     ("[servo.fl_hip]\nchannel = 1\n", r"\[servo.fl_hip\] channel = 1: unknown section; fix: the sections"),
-    ("[imu]\naddress\n", r"x.ini: not a valid INI file"),
+    ("[imu]\naddress\n", r"x.ini:2: 'address' is no key = value line; fix"),
+    ("[imu]\naddress = 0x68\naddress = 0x69\n", r"x.ini:3: \[imu\] address given twice "
+                                                 r"\(first at line 2\).*; fix: remove"),
 ])
 def test_bad_files_name_the_key_and_the_fix(text, needle):
     if needle is None:
@@ -72,7 +74,7 @@ def test_inline_comments_as_inih_reads_them():
 def test_check_refuses_what_the_firmware_refuses(tmp_path):
     for bad in (ImuSettings(address=0x50), ImuSettings(accel_scale=[1.0, 2.0, 1.0]),
                 ImuSettings(gyro_bias=[math.nan, 0.0, 0.0]), ImuSettings(type="bmi160")):
-        with pytest.raises(ImuSettingsError, match="settings.ini: "):
+        with pytest.raises(ImuSettingsError, match=r"settings.ini:\d+: "):
             bad.check("settings.ini")
     with pytest.raises(ImuSettingsError, match="nope.ini: cannot read the IMU settings"):
         ImuSettings.load(tmp_path / "nope.ini")

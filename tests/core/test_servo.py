@@ -45,7 +45,7 @@ def test_example_loads():
      r"\[servo.fl_abd\] calibrated = yes: bad value; fix.*calibrated 0 or 1"),
     (GOOD.replace("\ncalibrated = 0\n", "\n", 1),
      r"\[servo.fl_abd\] calibrated: key missing; fix.*1: calibrated on the robot"),
-    ("[servo.fl_abd\n", "not a valid INI file"),
+    ("[servo.fl_abd\n", r":1: '\[servo.fl_abd': a section header without '\]'; fix"),
 ])
 def test_bad_files_named(tmp_path, text, match):
     path = tmp_path / "cal.ini"
@@ -57,12 +57,17 @@ def test_bad_files_named(tmp_path, text, match):
 
 def test_numbers_as_the_firmware_reads_them(tmp_path):
     """strtod's numbers (decimals, exponents) where the bring-up tool once
-    took integers only; a key given twice keeps the last value, as inih."""
+    took integers only; a key given twice is refused, as by the firmware
+    (firmware/fw_ini.c), naming both lines."""
     path = tmp_path / "cal.ini"
     path.write_text(GOOD.replace("center_us = 1500", "center_us = 1.5025e3", 1)
-                    .replace("min_us = 600\n", "min_us = 700\nmin_us = 650.5 ; inline\n", 1))
+                    .replace("min_us = 600\n", "min_us = 650.5 ; inline\n", 1))
     cal = ServoCalibration(path)
     assert cal.joint(0).center_us == 1502.5 and cal.joint(0).min_us == 650.5
+    path.write_text(GOOD.replace("min_us = 600\n", "min_us = 700\nmin_us = 650.5\n", 1))
+    with pytest.raises(ServoConfigError, match=r"cal.ini:\d+: \[servo.fl_abd\] min_us given "
+                                               r"twice \(first at line \d+\).*; fix: remove"):
+        ServoCalibration(path)
     with pytest.raises(FileNotFoundError, match="servo calibration not found; fix"):
         ServoCalibration(tmp_path / "missing.ini")
 
@@ -137,9 +142,9 @@ def test_written_calibrations_read_back_exactly(tmp_path):
 
 @pytest.mark.parametrize("change, match", [
     ({"min_us": 2500.0}, r"^where: \[servo.fl_hip\] min_us: min_us >= max_us"),
-    ({"center_us": 2700.0}, r"^where: \[servo.fl_hip\] center_us = 2700: bad value"),
+    ({"center_us": 2700.0}, r"^where:\d+: \[servo.fl_hip\] center_us = 2700: bad value"),
     ({"channel": 0}, r"^where: \[servo.fl_hip\] channel: channel used twice"),
-    ({"direction": 0}, r"^where: \[servo.fl_hip\] direction = 0: bad value"),
+    ({"direction": 0}, r"^where:\d+: \[servo.fl_hip\] direction = 0: bad value"),
 ])
 def test_nothing_written_that_the_firmware_refuses(change, match):
     joints = ServoCalibration().joints

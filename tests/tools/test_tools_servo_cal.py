@@ -190,7 +190,7 @@ def test_a_file_the_firmware_refuses_is_refused(tmp_path, capsys):
     (lambda t: t.replace("[servo.fl_hip]", "[servo.tail]", 1), r"\[servo.tail\] .*unknown joint"),
     (lambda t: t.replace("min_us = ", "min_us = 300 ; was ", 1),
      r"\[servo.fl_abd\] min_us = 300: bad value"),
-    (lambda t: "[servo.fl_hip\n", "not a valid INI file"),
+    (lambda t: "[servo.fl_hip\n", "a section header without"),
 ])
 def test_bad_calibration_files_name_the_problem(tmp_path, capsys, edit, needle):
     write_cal(tmp_path)
@@ -199,7 +199,7 @@ def test_bad_calibration_files_name_the_problem(tmp_path, capsys, edit, needle):
     rc, model, _ = run(tmp_path, ["q"])
     err = capsys.readouterr().err
     assert rc == 1 and model.history == [] and "Traceback" not in err
-    assert err.startswith(f"error: {path}: ") and re.search(needle, err), err
+    assert re.match(rf"error: {re.escape(str(path))}(:\d+)?: ", err) and re.search(needle, err), err
 
 
 def test_numbers_as_the_firmware_reads_them(tmp_path):
