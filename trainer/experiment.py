@@ -22,6 +22,7 @@ import difflib
 import json
 import math
 import os
+import re
 import sys
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple
@@ -165,7 +166,16 @@ def parse_args_with_config(parser: argparse.ArgumentParser, argv: Sequence[str],
         try:
             validate(ns)
         except ValueError as e:
-            parser.error(str(e))
+            msg = str(e)
+            if path:    # a value from the file: name the file and its key
+                flags = {a.dest: a.option_strings for a in parser._actions}
+                for key in cfg:
+                    if key not in vars(given) and any(
+                            re.search(rf"{re.escape(f)}\b(?!-)", msg)
+                            for f in flags.get(key, ())):
+                        msg = f"config file {os.fspath(path)!r}: key {key!r}: {msg}"
+                        break
+            parser.error(msg)
     return ns
 
 

@@ -304,8 +304,11 @@ def main(task_for: Callable[[argparse.Namespace], SweepTask], parser: argparse.A
             print(f"{name}: {len(configs)} configurations x {seeds} seeds; best "
                   f"{b['label']}: last-{task.window} {b['last_rate']:.3f}, min "
                   f"{b['last_min']:.3f}, at goal {b['seeds_at_goal']}/{b['seeds']}", flush=True)
-    except (ex.ConfigError, ValueError, KeyError, runner.RunConflict) as e:
+    except runner.RunConflict as e:
         print(f"{prog}: {e}", file=sys.stderr)
+        return 2
+    except (ex.ConfigError, ValueError, KeyError) as e:
+        print(f"{prog}: spec {ns.spec}: {e}", file=sys.stderr)
         return 2
     finally:
         backend.close()
