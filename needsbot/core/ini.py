@@ -53,6 +53,7 @@ def parse_ini(text: str, where: str) -> List[Item]:
     sections: Dict[str, int] = {}
     keys: Dict[str, int] = {}
     section: Optional[str] = None
+    header = 0
     for n, raw in enumerate(text.splitlines(), 1):
         if n == 1 and raw.startswith("\ufeff"):
             raw = raw[1:]
@@ -70,14 +71,7 @@ def parse_ini(text: str, where: str) -> List[Item]:
             if end < 0:
                 raise IniError(f"{where}:{n}: {line!r}: a section header without ']'; fix: "
                                f"write it as [name]")
-            section = line[1:end].strip()
-            if section in sections:
-                raise IniError(f"{where}:{n}: [{section}] given twice (first at line "
-                               f"{sections[section]}): its keys would merge, the last value "
-                               f"winning; fix: remove one of them (keep every key once, in "
-                               f"one [{section}])")
-            sections[section] = n
-            keys = {}
+            section, header, keys = line[1:end].strip(), n, {}
             continue
         cut = [i for i in (line.find("="), line.find(":")) if i >= 0]
         if not cut:
@@ -88,6 +82,13 @@ def parse_ini(text: str, where: str) -> List[Item]:
         if section is None:
             raise IniError(f"{where}:{n}: {key} comes before any [section]; fix: put it "
                            f"under the [section] it belongs to")
+        if not keys:    # the section's first key: as fw_ini, a header without keys is none
+            if section in sections:
+                raise IniError(f"{where}:{header}: [{section}] given twice (first at line "
+                               f"{sections[section]}): its keys would merge, the last value "
+                               f"winning; fix: remove one of them (keep every key once, in "
+                               f"one [{section}])")
+            sections[section] = header
         if key in keys:
             raise IniError(f"{where}:{n}: [{section}] {key} given twice (first at line "
                            f"{keys[key]}): the last value would win; fix: remove one of them")

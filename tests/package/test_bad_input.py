@@ -133,9 +133,11 @@ def _imu(fn):
     return setup
 
 
-def _dup_section(name):
+def _dup_section(name, key="x_m"):
+    """[name] again at the end, with a key (a header without keys merges
+    nothing: the firmware takes it, so Python does too)."""
     def fn(text):
-        return text + f"\n[{name}]\n"
+        return text + f"\n[{name}]\n{key} = 1\n"
     return fn
 
 
@@ -159,7 +161,7 @@ ROWS = [
     ("evaluate/cart-pole ql policy", _evaluate("cpq"), 1, [r"Q-learning", r"algo = nl"]),
     ("evaluate/paper policy, leg ini", _evaluate("paper"), 1, [r"has 531441 primitives"]),
     # policy.ini
-    ("evaluate/policy.ini section twice", _evaluate("leg", _dup_section("sense")), 1,
+    ("evaluate/policy.ini section twice", _evaluate("leg", _dup_section("sense", "goal_m")), 1,
      [r"policy.ini:\d+: \[sense\] given twice"]),
     ("evaluate/policy.ini key twice", _evaluate("leg", _dup_key("sense", "roll_bins")), 1,
      [r"policy.ini:\d+: \[sense\] roll_bins given twice"]),
@@ -180,7 +182,8 @@ ROWS = [
      _quad_with("servo_calibration", lambda t: t.replace("direction = 1", "direction = 2", 1),
                 "--servo-calibration"), 2, [r"servo_calibration.ini:\d+: .*direction = 2"]),
     # robot.ini: the trainer's and the bring-up tool's
-    ("train quadruped/robot.ini section twice", _robot_for_trainer(_dup_section("body")), 2,
+    ("train quadruped/robot.ini section twice",
+     _robot_for_trainer(_dup_section("body", "mass_kg")), 2,
      [r"robot.ini:\d+: \[body\] given twice \(first at line \d+\)"]),
     ("train quadruped/robot.ini key twice", _robot_for_trainer(_dup_key("body", "mass_kg")), 2,
      [r"robot.ini:\d+: \[body\] mass_kg given twice"]),
@@ -245,6 +248,8 @@ def test_bad_input(tmp_path, runs, name, setup, status, needles):
 
 def _fw_config(tmp: Path, **paths) -> Path:
     text = (ROOT / "firmware" / "config" / "needsbot.ini").read_text()
+    paths = dict({"robot": SHARED / "robot.ini", "calibration": SHARED / "servo_calibration.ini",
+                  "imu": SHARED / "imu.ini"}, **paths)
     for key, value in paths.items():
         text = re.sub(rf"(?m)^{key} = .*$", f"{key} = {value}", text)
     cfg = tmp / "needsbot.ini"
@@ -261,12 +266,11 @@ FW_ROWS = [
                                                                      "rate_hz = fast")),
      "needsbot.ini", [r"rate_hz = fast"]),
     ("robot.ini section twice", lambda tmp: _fw_config(
-        tmp, robot=_edit(SHARED / "robot.ini", tmp / "robot.ini", _dup_section("body")),
-        calibration=SHARED / "servo_calibration.ini"),
+        tmp, robot=_edit(SHARED / "robot.ini", tmp / "robot.ini",
+                         _dup_section("body", "mass_kg"))),
      "robot.ini", [r"\[body\] given twice"]),
     ("servo_calibration.ini key twice", lambda tmp: _fw_config(
-        tmp, robot=SHARED / "robot.ini",
-        calibration=_edit(SHARED / "servo_calibration.ini", tmp / "servo_calibration.ini",
+        tmp, calibration=_edit(SHARED / "servo_calibration.ini", tmp / "servo_calibration.ini",
                           _dup_key("servo.fl_hip", "min_us"))),
      "servo_calibration.ini", [r"\[servo.fl_hip\] min_us given twice"]),
 ]
@@ -279,7 +283,7 @@ def test_firmware_bad_input(tmp_path, name, make, named, needles):
     p = subprocess.run([FW, "--config", str(cfg), "--bus", "emu", "--check-config"],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 78, (p.returncode, p.stderr)
-    said = [l for l in p.stderr.splitlines() if l.strip()]
+    said = [l for l in p.stderr.splitlines() if l.strip() and ": warning: " not in l]
     assert len(said) == 1, said
     assert named in said[0] and FIX.search(said[0]), said[0]
     for n in needles:
