@@ -85,7 +85,9 @@ def run_job(job: Dict[str, Any], out: Path) -> None:
     ``job`` = {"settings": the run's settings, "eval_episodes": N}."""
     from needsbot.trainer.evaluate import evaluate
 
-    tq.train(job["settings"], out, progress=False, plot=False)
+    if not tq.train(job["settings"], out, progress=False, plot=False)["complete"]:
+        # stopped early (a SIGINT reached the worker): never a finished run folder
+        raise RuntimeError("training stopped before its last episode (SIGINT in the worker)")
     if job["eval_episodes"] > 0:
         ev = evaluate(out / "policy.nlp", episodes=job["eval_episodes"], out=out / "eval",
                       gif=False, plot=False, progress=False)
