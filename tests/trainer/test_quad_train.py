@@ -72,6 +72,28 @@ def test_interrupt_and_resume(tmp_path):
         assert (out / f).read_bytes() == (tmp_path / "ref" / f).read_bytes(), f
 
 
+def test_resume_after_a_kill_between_the_two_checkpoint_files(tmp_path):
+    """A kill after episodes.csv, before policy.nlp: --resume cuts the rows
+    back to the policy's episodes and recomputes the rest to the same bytes."""
+    s = tq.default_settings(episodes=3, max_actions=20, seed=5)
+    tq.train(s, tmp_path / "ref", progress=False, plot=False)
+    out = tmp_path / "run"
+    calls = {"n": 0}
+
+    def stop():  # stop in episode 1: policy.nlp holds 1 episode
+        calls["n"] += 1
+        return calls["n"] > 25
+
+    tq.train(s, out, progress=False, plot=False, stop_flag=stop)
+    assert len(_rows(out / "episodes.csv")) == 1
+    ref_rows = (tmp_path / "ref" / "episodes.csv").read_text().splitlines(keepends=True)
+    (out / "episodes.csv").write_text("".join(ref_rows[:3]))     # 2 rows: ahead of policy.nlp
+    assert needsbot_main(["train", "quadruped", "--resume", str(out), "--no-progress",
+                          "--no-plot"]) == 0
+    for f in ("policy.nlp", "episodes.csv"):
+        assert (out / f).read_bytes() == (tmp_path / "ref" / f).read_bytes(), f
+
+
 def test_bad_option_named(capsys):
     with pytest.raises(SystemExit) as e:
         needsbot_main(["train", "quadruped", "--roll-bins", "0", "--out", "x"])
