@@ -37,7 +37,6 @@ without physics).
 from __future__ import annotations
 
 import argparse
-import configparser
 import csv
 import errno
 import math
@@ -49,6 +48,7 @@ from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
 from needsbot.chips import MPU, PCA9685, VL53L0X, Bus, NoAcknowledge
+from needsbot.core.ini import IniError, read_ini
 from needsbot.core.mpu import GRAVITY as G
 from needsbot.core.servo import OFF, PwmGrid, ServoCalibration
 from needsbot.sim.quadruped.body import vl53l0x_mm
@@ -340,9 +340,14 @@ def main(argv=None) -> int:
                         "/usr/aarch64-linux-gnu' to run the Pi build here")
     p.add_argument("firmware_args", nargs="*", help="extra firmware arguments (after --)")
     a = p.parse_args(argv)
-    cfg = configparser.ConfigParser(interpolation=None, inline_comment_prefixes=(";",))
-    cfg.read(a.config)
-    cal = a.calibration or cfg.get("paths", "calibration", fallback=None)
+    try:    # the firmware's rules (needsbot.core.ini); the firmware checks the rest
+        _, items = read_ini(a.config, "firmware settings (needsbot.ini)",
+                            "give --config the path of a needsbot.ini")
+    except IniError as e:
+        print(f"bridge: {e}", file=sys.stderr)
+        return 2
+    ini = {(it.section, it.key): it.value for it in items}
+    cal = a.calibration or ini.get(("paths", "calibration"))
     if not cal:
         print("bridge: no servo calibration: give --calibration or [paths] calibration",
               file=sys.stderr)
@@ -359,8 +364,8 @@ def main(argv=None) -> int:
         from needsbot.core.robot import load_robot
         body = StandInBody(load_robot().rest, calibration)
     rows: list = []
-    want_range = a.range_sensor or cfg.get("bus", "range_sensor", fallback="none") == "vl53l0x"
-    range_addr = int(cfg.get("bus", "range_address", fallback="0x29"), 0)
+    want_range = a.range_sensor or ini.get(("bus", "range_sensor"), "none") == "vl53l0x"
+    range_addr = int(ini.get(("bus", "range_address"), "0x29"), 0)
     res = run_firmware(a.firmware, a.config, body, calibration, a.firmware_args,
                        range_addr=range_addr if want_range else None,
                        trace=rows if a.trace else None, log_path=a.log,

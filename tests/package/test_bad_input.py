@@ -197,6 +197,11 @@ ROWS = [
      [r"imu.ini:\d+: \[imu\] address given twice"]),
     ("imu/imu.ini bad value", _imu(lambda t: re.sub(r"\naddress = \S+", "\naddress = 0x50", t)),
      1, [r"imu.ini:\d+: \[imu\] address = 0x50"]),
+    # needsbot.ini, as the SITL bridge reads it (the firmware's rows are below)
+    ("sitl/needsbot.ini key twice", lambda tmp, runs: (
+        ["sitl", "--config", str(_edit(ROOT / "firmware" / "config" / "sitl.ini",
+                                       tmp / "sitl.ini", _dup_key("paths", "calibration")))],
+        tmp / "sitl.ini"), 2, [r"sitl.ini:\d+: \[paths\] calibration given twice"]),
     # TOML configs and sweep specs
     ("train quadruped/config unknown key", _config(QUAD_CMD, "roll_binz = 3\n"), 2,
      [r"c.toml", r"roll_binz", r"did you mean 'roll_bins'"]),
