@@ -169,10 +169,17 @@ def _policy_task(policy: Path, settings: Optional[Path], seed: Optional[int],
     from needsbot.core.task import read_task_ini
     from needsbot.trainer.quadruped import Task, default_settings
 
+    from needsbot.core.nl import policy_info
+    from needsbot.core.task import check_policy
+
+    policy = Path(policy)
     settings = Path(settings) if settings else policy.parent / "policy.ini"
-    agent, algo = load_agent(policy)
+    # Every check before anything runs or is written (a bad file leaves no folder).
+    info = policy_info(policy)
     sensing, prims, extra = read_task_ini(settings, load_robot())
     tr = extra.get("trainer", {})
+    check_policy(info, prims, policy, settings, tr)
+    agent, algo = load_agent(policy)
     seed = int(tr.get("seed", 0)) if seed is None else seed
     s = default_settings(algo=algo, primitives=prims.name, max_actions=max_actions,
                          servo_calibration=tr.get("servo_calibration", "default"),
@@ -228,7 +235,6 @@ def evaluate(policy: Path, episodes: int = 20, seed: Optional[int] = None,
     gait.gif into ``out``; returns the summary."""
     policy = Path(policy)
     out = Path(out) if out else policy.parent / "eval"
-    out.mkdir(parents=True, exist_ok=True)
     agent, algo, prims, task, base = _policy_task(policy, settings, seed, max_actions,
                                                   imu_noise, robots, gif)
     task.env.render_size = tuple(gif_size)
@@ -238,6 +244,7 @@ def evaluate(policy: Path, episodes: int = 20, seed: Optional[int] = None,
                                  frames if gif else None, bar, gif_frames)
     bar.close()
     task.close()
+    out.mkdir(parents=True, exist_ok=True)
     summary = {
         "policy": str(policy), "algo": algo, "primitive_set": prims.name,
         "episodes": episodes, "seed_base": base, "imu_noise": imu_noise,
@@ -324,7 +331,6 @@ def robustness(policy: Path, robots: str, episodes: int = 10, seed: Optional[int
     policy = Path(policy)
     out = Path(out) if out else policy.parent / "eval"
     specs = resolve(robots)
-    out.mkdir(parents=True, exist_ok=True)
     bar = ex.progress(len(specs) * episodes * (2 if trot else 1), "robustness",
                       enabled=progress)
     rows = []
@@ -332,6 +338,7 @@ def robustness(policy: Path, robots: str, episodes: int = 10, seed: Optional[int
         name = spec_name(spec)
         agent, algo, prims, task, base = _policy_task(policy, settings, seed, max_actions,
                                                       imu_noise, spec, gif_each)
+        out.mkdir(parents=True, exist_ok=True)     # the policy passed its checks
         task.env.render_size = tuple(gif_size)
         frames: Optional[List[np.ndarray]] = [] if gif_each else None
         per, _ = _run_policy(task, agent, algo, prims, episodes, base, frames, bar,
