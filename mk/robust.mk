@@ -16,6 +16,6 @@ TEST_TARGETS += test-sigint test-bad-input
 test-sigint: $(VENV)/.built
 	$(PY) -m pytest tests/trainer/test_sigint_resume.py
 
-test-bad-input: $(VENV)/.built $(BUILD)/firmware/host/needsbot
-	NEEDSBOT_FW=$(abspath $(BUILD)/firmware/host/needsbot) \
+test-bad-input: $(VENV)/.built $(BUILD)/firmware/host/needsbotd
+	NEEDSBOT_FW=$(abspath $(BUILD)/firmware/host/needsbotd) \
 	  $(PY) -m pytest tests/package/test_bad_input.py
