@@ -136,11 +136,7 @@ class RunStore:
         if final.exists():   # an unfinished leftover (no run.json): replaced
             shutil.rmtree(final)
         os.rename(tmp, final)
-        fd = os.open(self.root, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        ex.fsync_dir(self.root)
         return final
 
 
