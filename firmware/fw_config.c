@@ -63,7 +63,8 @@ void fw_resolve_path(char *out, size_t cap, const char *base, const char *path)
 
 /* Parsing context shared by the three loaders. */
 typedef struct parse_ctx {
-    const char *path;
+    FILE *f;
+    const char *path;         /* the name in messages, base of relative paths */
     char *err;
     size_t errlen;
     int failed;
@@ -138,18 +139,46 @@ static int get_path(parse_ctx *p, const char *s, const char *n, const char *v,
     return 1;
 }
 
-/* Parse p->path with the firmware's INI rule (fw_ini.h) and handler h.
- * 0, -errno (cannot open), or -EINVAL with the reason in p->err. */
+/* Parse p->f (named p->path) with the firmware's INI rule (fw_ini.h) and
+ * handler h.  0, or -EINVAL with the reason in p->err (-EIO, -ENOMEM:
+ * fw_ini_parse_file). */
 static int run_parse(parse_ctx *p, ini_handler h)
 {
     fw_ini_names seen;
-    int line, rc = fw_ini_parse(p->path, h, p, &seen, &line, p->err,
-                                p->errlen);
+    int line, rc = fw_ini_parse_file(p->f, p->path, h, p, &seen, &line,
+                                     p->err, p->errlen);
     if (rc == -ECANCELED) {
         if (p->err && p->errlen)
             snprintf(p->err, p->errlen, "%s:%d: %s", p->path, line, p->why);
         rc = -EINVAL;
     }
+    return rc;
+}
+
+/* A parse context for stream f named name. */
+static void ctx_init(parse_ctx *p, FILE *f, const char *name, void *target,
+                     char *err, size_t errlen)
+{
+    memset(p, 0, sizeof *p);
+    p->f = f;
+    p->path = name;
+    p->err = err;
+    p->errlen = errlen;
+    p->target = target;
+}
+
+/* Open path and run read(target, f, path, err, errlen) on it: its return,
+ * or -errno when path cannot be opened (err: fw_ini_open's). */
+static int load_path(int (*read)(void *, FILE *, const char *, char *,
+                                 size_t),
+                     void *target, const char *path, char *err, size_t errlen)
+{
+    int rc;
+    FILE *f = fw_ini_open(path, &rc, err, errlen);
+    if (!f)
+        return rc;
+    rc = read(target, f, path, err, errlen);
+    fclose(f);
     return rc;
 }
 
@@ -305,15 +334,23 @@ static int config_handler(void *user, const char *s, const char *n,
     return 1;
 }
 
-int fw_config_load(fw_config *c, const char *path, char *err, size_t errlen)
+int fw_config_read(fw_config *c, FILE *f, const char *name, char *err,
+                   size_t errlen)
 {
     parse_ctx p;
-    memset(&p, 0, sizeof p);
-    p.path = path;
-    p.err = err;
-    p.errlen = errlen;
-    p.target = c;
+    ctx_init(&p, f, name, c, err, errlen);
     return run_parse(&p, config_handler);
+}
+
+static int config_read(void *c, FILE *f, const char *name, char *err,
+                       size_t errlen)
+{
+    return fw_config_read(c, f, name, err, errlen);
+}
+
+int fw_config_load(fw_config *c, const char *path, char *err, size_t errlen)
+{
+    return load_path(config_read, c, path, err, errlen);
 }
 
 int fw_config_check(const fw_config *c, char *err, size_t errlen)
@@ -353,28 +390,36 @@ static int servo_handler(void *user, const char *s, const char *n,
     return 1;
 }
 
-int fw_servo_load(nl_servo_cal *cal, const char *path, char *err,
+int fw_servo_read(nl_servo_cal *cal, FILE *f, const char *name, char *err,
                   size_t errlen)
 {
     parse_ctx p;
     const char *sec = NULL, *key = NULL;
     int rc;
     nl_servo_cal_init(cal);
-    memset(&p, 0, sizeof p);
-    p.path = path;
-    p.err = err;
-    p.errlen = errlen;
-    p.target = cal;
+    ctx_init(&p, f, name, cal, err, errlen);
     rc = run_parse(&p, servo_handler);
     if (rc < 0)
         return rc;
     rc = nl_servo_cal_check(cal, &sec, &key);
     if (rc != NL_SERVO_OK) {
-        snprintf(err, errlen, "%s: [%s]%s%s: %s", path, sec ? sec : "?",
+        snprintf(err, errlen, "%s: [%s]%s%s: %s", name, sec ? sec : "?",
                  key ? " " : "", key ? key : "", nl_servo_strerror(rc));
         return -EINVAL;
     }
     return 0;
+}
+
+static int servo_read(void *cal, FILE *f, const char *name, char *err,
+                      size_t errlen)
+{
+    return fw_servo_read(cal, f, name, err, errlen);
+}
+
+int fw_servo_load(nl_servo_cal *cal, const char *path, char *err,
+                  size_t errlen)
+{
+    return load_path(servo_read, cal, path, err, errlen);
 }
 
 int fw_servo_uncalibrated(const nl_servo_cal *cal, const char *path,
@@ -426,14 +471,22 @@ static int imu_handler(void *user, const char *s, const char *n,
                 nl_imu_cfg_rule(s, n));
 }
 
-int fw_imu_load(nl_imu_cfg *m, const char *path, char *err, size_t errlen)
+int fw_imu_read(nl_imu_cfg *m, FILE *f, const char *name, char *err,
+                size_t errlen)
 {
     parse_ctx p;
     nl_imu_cfg_default(m);
-    memset(&p, 0, sizeof p);
-    p.path = path;
-    p.err = err;
-    p.errlen = errlen;
-    p.target = m;
+    ctx_init(&p, f, name, m, err, errlen);
     return run_parse(&p, imu_handler);
+}
+
+static int imu_read(void *m, FILE *f, const char *name, char *err,
+                    size_t errlen)
+{
+    return fw_imu_read(m, f, name, err, errlen);
+}
+
+int fw_imu_load(nl_imu_cfg *m, const char *path, char *err, size_t errlen)
+{
+    return load_path(imu_read, m, path, err, errlen);
 }

@@ -16,6 +16,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 
 #include "nl_imu.h"
 #include "nl_servo.h"
@@ -77,6 +78,11 @@ void fw_config_default(fw_config *c);
 /* Load path over the defaults.  0, -ENOENT/-EACCES (file), or -EINVAL with
  * the reason in err. */
 int fw_config_load(fw_config *c, const char *path, char *err, size_t errlen);
+/* The same from stream f (the caller's: a file or fmemopen'ed memory),
+ * named name in messages and the base of relative paths.  0, -EINVAL +
+ * err (-EIO, -ENOMEM: fw_ini_parse_file). */
+int fw_config_read(fw_config *c, FILE *f, const char *name, char *err,
+                   size_t errlen);
 /* Check cross-field consistency (after overrides).  0 or -EINVAL + err. */
 int fw_config_check(const fw_config *c, char *err, size_t errlen);
 
@@ -89,6 +95,9 @@ int fw_config_check(const fw_config *c, char *err, size_t errlen);
  * calibrated 0 or 1.  0, -ENOENT, or -EINVAL + err naming the section and
  * key.  A joint with calibrated = 0 loads: see fw_servo_uncalibrated. */
 int fw_servo_load(nl_servo_cal *cal, const char *path, char *err,
+                  size_t errlen);
+/* The same from stream f, named name (as fw_config_read). */
+int fw_servo_read(nl_servo_cal *cal, FILE *f, const char *name, char *err,
                   size_t errlen);
 
 /* The number of joints of a loaded calibration that nobody calibrated
@@ -105,6 +114,9 @@ int fw_servo_uncalibrated(const nl_servo_cal *cal, const char *path,
  * shared/nl_imu.c's key table (the bring-up tools' loader uses the same).
  * 0, -ENOENT, or -EINVAL + err. */
 int fw_imu_load(nl_imu_cfg *m, const char *path, char *err, size_t errlen);
+/* The same from stream f, named name (as fw_config_read). */
+int fw_imu_read(nl_imu_cfg *m, FILE *f, const char *name, char *err,
+                size_t errlen);
 
 /* ---- helpers shared with fw_robot.c -------------------------------------- */
 

@@ -27,16 +27,51 @@ typedef struct ini_run {
     size_t errlen;
 } ini_run;
 
-/* inih's reader: fgets, counting lines as inih does and noting what the
- * duplicate rule needs to know of each. */
+static int refuse(ini_run *r, int status, const char *fmt, ...);
+
+/* inih's reader: one whole line of the stream per call (its '\n' kept),
+ * counting lines as inih does and noting what the duplicate rule needs to
+ * know of each.  inih hands it a buffer of num = INI_MAX_LINE bytes; a
+ * longer line would come back in pieces, the rest of it read as lines of
+ * their own (a comment's tail taken for a key), and a NUL byte would cut
+ * a line short unseen: both are refused, and nothing after them is read
+ * (NULL: end of input for inih).  Also NULL at the end of the stream, on
+ * a read error (fw_ini_parse_file reports it) and after a refused key. */
 static char *read_line(char *str, int num, void *stream)
 {
     ini_run *r = stream;
     const char *p = str;
-    if (!fgets(str, num, r->f))
+    int ch = EOF, n = 0;
+    if (r->failed || num < 2)
         return NULL;
+    while (n < num - 1 && (ch = getc_unlocked(r->f)) != EOF) {
+        if (ch == '\0') {
+            r->line++;
+            refuse(r, -EINVAL, "%s:%d: a NUL byte; fix: this is no text "
+                   "file (write it with a text editor, or as the tool that "
+                   "makes it writes it)", r->path, r->line);
+            return NULL;
+        }
+        str[n++] = (char)ch;
+        if (ch == '\n')
+            break;
+    }
+    if (n == 0)
+        return NULL;
+    str[n] = 0;
     r->line++;
+    if (n == num - 1 && str[n - 1] != '\n' &&
+        (ch = getc_unlocked(r->f)) != EOF &&
+        ch != '\n') {
+        refuse(r, -EINVAL, "%s:%d: a line longer than %d characters; fix: "
+               "shorten it (the firmware's INI reader, inih, reads lines of "
+               "at most %d characters)", r->path, r->line, num - 1, num - 1);
+        return NULL;
+    }
     r->indented = str[0] == ' ' || str[0] == '\t';
+    /* inih skips a UTF-8 byte order mark at the start of the file. */
+    if (r->line == 1 && !strncmp(p, "\xEF\xBB\xBF", 3))
+        p += 3;
     while (*p == ' ' || *p == '\t')
         p++;
     if (*p == '[')
@@ -132,8 +167,22 @@ static int take_key(void *user, const char *section, const char *key,
     return 1;
 }
 
-int fw_ini_parse(const char *path, ini_handler handler, void *user,
-                 fw_ini_names *seen, int *line, char *err, size_t errlen)
+FILE *fw_ini_open(const char *path, int *rc, char *err, size_t errlen)
+{
+    FILE *f = fopen(path, "r");
+    int e = errno;
+    *rc = 0;
+    if (!f) {
+        *rc = -e;
+        if (err && errlen)
+            snprintf(err, errlen, "%s: cannot open: %s", path, strerror(e));
+    }
+    return f;
+}
+
+int fw_ini_parse_file(FILE *f, const char *name, ini_handler handler,
+                      void *user, fw_ini_names *seen, int *line, char *err,
+                      size_t errlen)
 {
     ini_run r;
     int rc;
@@ -141,27 +190,23 @@ int fw_ini_parse(const char *path, ini_handler handler, void *user,
         *line = 0;
     memset(&r, 0, sizeof r);
     memset(seen, 0, sizeof *seen);
-    r.path = path;
+    r.path = name;
+    r.f = f;
     r.handler = handler;
     r.user = user;
     r.seen = seen;
     r.err = err;
     r.errlen = errlen;
-    r.f = fopen(path, "r");
-    if (!r.f) {
-        int e = errno;
-        if (err && errlen)
-            snprintf(err, errlen, "%s: cannot open: %s", path, strerror(e));
-        return -e;
-    }
     /* inih: 0, the first line a handler refused or that did not parse,
      * or -2 when its line buffer could not be allocated. */
+    /* One lock for the whole parse: the reader takes a byte at a time. */
+    flockfile(f);
     rc = ini_parse_stream(read_line, &r, take_key, &r);
-    fclose(r.f);
+    funlockfile(f);
     if (rc == -2)
         return -ENOMEM;
-    /* The first problem wins: a refused key, or a line before it that did
-     * not parse (inih keeps parsing after one). */
+    /* The first problem wins: a refused key or line, or a line before it
+     * that did not parse (inih keeps parsing after one). */
     if (r.failed && (rc <= 0 || r.failed_line <= rc)) {
         if (line)
             *line = r.failed_line;
@@ -172,8 +217,33 @@ int fw_ini_parse(const char *path, ini_handler handler, void *user,
             *line = rc;
         if (err && errlen)
             snprintf(err, errlen, "%s:%d: not valid INI; fix: write [section] "
-                     "lines and key = value lines only", path, rc);
+                     "lines and key = value lines only", name, rc);
         return -EINVAL;
     }
+    /* A read error ends inih's input like the end of the file would: what
+     * was read parsed, the rest was never seen. */
+    if (ferror(f)) {
+        if (line)
+            *line = r.line + 1;
+        if (err && errlen)
+            snprintf(err, errlen, "%s:%d: read error; fix: check the medium "
+                     "(SD card) and copy the file again", name, r.line + 1);
+        return -EIO;
+    }
     return 0;
+}
+
+int fw_ini_parse(const char *path, ini_handler handler, void *user,
+                 fw_ini_names *seen, int *line, char *err, size_t errlen)
+{
+    int rc;
+    FILE *f;
+    if (line)
+        *line = 0;
+    memset(seen, 0, sizeof *seen);
+    if (!(f = fw_ini_open(path, &rc, err, errlen)))
+        return rc;
+    rc = fw_ini_parse_file(f, path, handler, user, seen, line, err, errlen);
+    fclose(f);
+    return rc;
 }

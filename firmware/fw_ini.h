@@ -19,13 +19,18 @@
  * Not seen: a duplicated section with no key in either place (inih calls
  * nobody for it; it merges no value either).
  *
- * Line numbers are inih's: it counts one line per read of at most
- * INI_MAX_LINE - 1 (199) characters, and so does this reader.
+ *   - a line longer than INI_MAX_LINE - 1 (199) characters is refused
+ *     (inih would read its tail as a line of its own: the end of a long
+ *     comment taken for a key), and so is a NUL byte (it would cut the
+ *     line short, unseen).
+ * Line numbers are the file's lines (the reader hands inih one whole line
+ * per read).
  */
 #ifndef FW_INI_H
 #define FW_INI_H
 
 #include <stddef.h>
+#include <stdio.h>
 
 #include <ini.h>
 
@@ -51,23 +56,36 @@ typedef struct fw_ini_names {
     size_t keys;
 } fw_ini_names;
 
-/* Parse the file at path with inih, calling handler(user, section, key,
+/* Parse the INI text of stream f (read from where it stands to its end;
+ * the caller opens and closes it: a file, or fmemopen'ed memory), named
+ * name in messages, with inih, calling handler(user, section, key,
  * value) for every key in file order (inih's handler: nonzero to go on,
  * 0 to refuse the key, the handler keeping why in its own context).
  * Nothing is called after the first problem.  Returns
  *   0          every line parsed and every key taken;
- *   -errno     the file cannot be opened (-ENOENT, -EACCES, ...); err:
- *              "PATH: cannot open: REASON";
- *   -EINVAL    the file breaks the rule or is not INI, err naming the file,
- *              the line and the fix: "PATH:LINE: [SECTION] KEY given twice
+ *   -EINVAL    the text breaks the rule or is not INI, err naming the file,
+ *              the line and the fix: "NAME:LINE: [SECTION] KEY given twice
  *              (first at line N): ...; fix: remove one of them" (a section
- *              given twice, a continuation line, more names than the
- *              capacity, a line inih cannot parse alike);
+ *              given twice, a continuation line, a line too long, a NUL
+ *              byte, more names than the capacity, a line inih cannot
+ *              parse alike);
  *   -ECANCELED the handler refused a key (err untouched: the handler's
  *              context says why; *line is that key's);
+ *   -EIO       reading f failed (err: "NAME:LINE: read error; fix: ...");
  *   -ENOMEM    inih could not allocate its line buffer.
  * *line (may be NULL): the line of the first problem, 0 when none.
  * err may be NULL (errlen 0). */
+int fw_ini_parse_file(FILE *f, const char *name, ini_handler handler,
+                      void *user, fw_ini_names *seen, int *line, char *err,
+                      size_t errlen);
+
+/* Open path for reading: the stream (the caller fcloses it), or NULL with
+ * *rc = -errno (-ENOENT, -EACCES, ...) and err "PATH: cannot open:
+ * REASON" (err may be NULL, errlen 0); *rc = 0 on success. */
+FILE *fw_ini_open(const char *path, int *rc, char *err, size_t errlen);
+
+/* fw_ini_parse_file of the file at path: its returns, and -errno when it
+ * cannot be opened (as fw_ini_open). */
 int fw_ini_parse(const char *path, ini_handler handler, void *user,
                  fw_ini_names *seen, int *line, char *err, size_t errlen);
 

@@ -21,6 +21,11 @@
  *   XFER 2 W68:3b R68:14
  *   OK 00100020400009c4ff00010002
  *
+ * A reply holds exactly what its request asks for: the XFER's read bytes
+ * (one group per R message, each group after one or more spaces, nothing
+ * after the last), an ERR's errno in decimal, 1..4095.  Anything else is
+ * out of protocol (-EPROTO).
+ *
  * A reply must start arriving within the bus's timeout (I2C_PIPE_TIMEOUT_MS,
  * i2c_pipe_set_timeout): a bridge that stops answering without closing the
  * stream fails the call with -ETIMEDOUT instead of blocking the loop for
@@ -44,6 +49,8 @@
 
 /* Longest line: XFER + 4 messages of 80 bytes as hex + separators. */
 #define PIPE_LINE_MAX 1024
+/* Largest errno an ERR reply may carry: Linux's MAX_ERRNO. */
+#define PIPE_ERRNO_MAX 4095
 
 typedef struct pipe_ctx {
     int rfd, wfd, own;
@@ -113,7 +120,9 @@ static int pipe_recv(pipe_ctx *c, char *out, size_t cap)
         ssize_t r;
         if (nl) {
             size_t n = (size_t)(nl - c->rbuf);
-            if (n >= cap)
+            /* A NUL would end the line early for the parsing below, the
+             * rest of it unseen: no line of the protocol holds one. */
+            if (n >= cap || memchr(c->rbuf, 0, n))
                 return -EPROTO;
             memcpy(out, c->rbuf, n);
             out[n] = 0;
@@ -166,8 +175,14 @@ static int pipe_call(pipe_ctx *c, const char *line, size_t n, char *reply,
         return 0;
     }
     if (strncmp(reply, "ERR ", 4) == 0) {
-        int e = atoi(reply + 4);
-        return e > 0 ? -e : -EIO;
+        /* A decimal errno the kernel could give (1..4095: the range
+         * Linux keeps for them); anything else is out of protocol. */
+        const char *d = reply + 4;
+        int e = 0;
+        while (*d >= '0' && *d <= '9' && e <= PIPE_ERRNO_MAX)
+            e = e * 10 + (*d++ - '0');
+        if (d > reply + 4 && *d == 0 && e >= 1 && e <= PIPE_ERRNO_MAX)
+            return -e;
     }
     return c->failed = -EPROTO;
 }
@@ -205,11 +220,14 @@ static int pipe_transfer(void *ctx, i2c_xfer *msgs, unsigned n)
         for (j = 0; j < msgs[i].len; j++) {
             int hi = hexval(p[0]), lo = hi < 0 ? -1 : hexval(p[1]);
             if (hi < 0 || lo < 0)
-                return -EPROTO; /* short or malformed read data */
+                return c->failed = -EPROTO; /* short or malformed data */
             msgs[i].buf[j] = (uint8_t)(hi << 4 | lo);
             p += 2;
         }
     }
+    /* Exactly the bytes asked for: more is a reply to another request. */
+    if (*p)
+        return c->failed = -EPROTO;
     return 0;
 }
 

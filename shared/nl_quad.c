@@ -344,7 +344,9 @@ int nl_quad_leg_ik(const nl_quad_robot *r, uint32_t leg, const double p[3],
     /* Abduction: (y, z) = R_x(q0) (sy off, d) with d < 0 the depth of the
      * foot below the hip pitch axis in the leg plane. */
     yz2 = y * y + z * z - r->abd_offset_m * r->abd_offset_m;
-    if (yz2 <= 0.0)
+    /* Not > 0 also catches NaN (a NaN p, or inf - inf from a point too far
+     * for its square): out of reach, never a NaN angle. */
+    if (!(yz2 > 0.0) || !isfinite(yz2))
         return NL_QUAD_EREACH;
     d = -sqrt(yz2);
     q[0] = atan2(z, y) - atan2(d, sy * r->abd_offset_m);
@@ -361,7 +363,9 @@ int nl_quad_leg_ik(const nl_quad_robot *r, uint32_t leg, const double p[3],
     lo = r->lower_m;
     r2 = X * X + Z * Z;
     c2 = (r2 - u * u - lo * lo) / (2.0 * u * lo);
-    if (c2 > 1.0 || c2 < -1.0)
+    /* Written to fail on NaN too (0 / 0, inf / inf: links so short or
+     * long that their products leave the doubles). */
+    if (!(c2 >= -1.0 && c2 <= 1.0))
         return NL_QUAD_EREACH;
     q2 = -acos(c2); /* knee bent backward */
     q[2] = q2;
@@ -443,15 +447,15 @@ int nl_quad_sense_default(nl_quad_sense_cfg *c, uint32_t set)
     return NL_QUAD_OK;
 }
 
+/* The first field of c (sense_keys) or p (prim_keys) outside its range,
+ * or NULL: the one list of the task settings' rules (policy.ini table
+ * below). */
+static const struct task_key *task_bad_field(const nl_quad_sense_cfg *c,
+                                             const nl_quad_primset *p);
+
 static int sense_cfg_ok(const nl_quad_sense_cfg *c)
 {
-    return c->goal_m > 0.0 && c->tilt_limit_rad > 0.0 && c->fall_ratio >= 0.0 &&
-           c->fall_ratio < 1.0 && c->roll_bins >= 1 && c->pitch_bins >= 1 &&
-           c->rate_bins >= 1 && c->height_bins >= 1 && c->foot_x_bins >= 1 &&
-           c->progress_bins >= 1 && c->foot_lift <= 1 &&
-           c->roll_max_rad > 0.0 && c->pitch_max_rad > 0.0 &&
-           c->rate_max_rad_s > 0.0 && c->foot_x_max_m > 0.0 &&
-           c->lift_threshold_m >= 0.0;
+    return task_bad_field(c, NULL) == NULL;
 }
 
 /* Bin of v in n equal bins over [lo, hi]; outside -> the end bins. */
@@ -464,8 +468,12 @@ static uint32_t bin_of(double v, double lo, double hi, uint32_t n)
     f = (v - lo) / (hi - lo) * (double)n;
     if (!(f >= 0.0)) /* also NaN */
         return 0;
+    /* Before the conversion: a value far outside a narrow range gives an
+     * f past any integer type (converting it is undefined). */
+    if (f >= (double)n)
+        return n - 1;
     b = (long)f;
-    return b >= (long)n ? n - 1 : (uint32_t)b;
+    return (uint32_t)b;
 }
 
 /* The radices of the key, in order; returns how many. */
@@ -576,8 +584,7 @@ int nl_quad_primset_default(nl_quad_primset *p, uint32_t set)
 
 static int primset_ok(const nl_quad_primset *p)
 {
-    return p->set <= NL_QUAD_SET_LEG && p->ticks >= 1 && p->step_rad > 0.0 &&
-           p->stride_m > 0.0 && p->lift_m >= 0.0 && p->push_m >= 0.0;
+    return task_bad_field(NULL, p) == NULL;
 }
 
 uint32_t nl_quad_primset_count(const nl_quad_primset *p)
@@ -660,26 +667,102 @@ int nl_quad_primset_apply(const nl_quad_robot *r, const nl_quad_primset *p,
 
 /* ---- policy.ini key table ------------------------------------------------------ */
 
+/* A key of policy.ini and its range: lo < v (lo_open) or lo <= v, and
+ * v < hi (hi_open) or v <= hi; rule says it for messages. */
 typedef struct task_key {
     const char *key;
     size_t offset;
     int is_u32;
+    double lo, hi;
+    int lo_open, hi_open;
+    const char *rule;
 } task_key;
 
-#define SK(field, u) {#field, offsetof(nl_quad_sense_cfg, field), u}
-#define PK(field, u) {#field, offsetof(nl_quad_primset, field), u}
+/* Bins are small counts; 1 << 20 bounds them well inside 64 bits (the
+ * product of all of them is checked too: nl_quad_key_count). */
+#define TASK_BINS_MAX 1048576.0
+#define SK(field, u, lo, hi, lo_open, hi_open, rule) \
+    {#field, offsetof(nl_quad_sense_cfg, field), u, lo, hi, lo_open, hi_open, rule}
+#define PK(field, u, lo, hi, lo_open, hi_open, rule) \
+    {#field, offsetof(nl_quad_primset, field), u, lo, hi, lo_open, hi_open, rule}
+#define BINS(field) SK(field, 1, 1.0, TASK_BINS_MAX, 0, 0, \
+                       "a whole number of bins, 1..1048576 (1: not in the key)")
+#define POS(field, rule) SK(field, 0, 0.0, HUGE_VAL, 1, 0, rule)
 
 static const task_key sense_keys[] = {
-    SK(goal_m, 0), SK(tilt_limit_rad, 0), SK(fall_ratio, 0),
-    SK(roll_bins, 1), SK(roll_max_rad, 0), SK(pitch_bins, 1),
-    SK(pitch_max_rad, 0), SK(rate_bins, 1), SK(rate_max_rad_s, 0),
-    SK(height_bins, 1), SK(foot_x_bins, 1), SK(foot_x_max_m, 0),
-    SK(foot_lift, 1), SK(lift_threshold_m, 0), SK(progress_bins, 1),
+    POS(goal_m, "a distance > 0 (m)"),
+    POS(tilt_limit_rad, "an angle > 0 (rad)"),
+    SK(fall_ratio, 0, 0.0, 1.0, 0, 1, "a ratio, 0 <= fall_ratio < 1"),
+    BINS(roll_bins), POS(roll_max_rad, "an angle > 0 (rad)"),
+    BINS(pitch_bins), POS(pitch_max_rad, "an angle > 0 (rad)"),
+    BINS(rate_bins), POS(rate_max_rad_s, "a rate > 0 (rad/s)"),
+    BINS(height_bins), BINS(foot_x_bins), POS(foot_x_max_m, "a distance > 0 (m)"),
+    SK(foot_lift, 1, 0.0, 1.0, 0, 0, "0 or 1"),
+    SK(lift_threshold_m, 0, 0.0, HUGE_VAL, 0, 0, "a height >= 0 (m)"),
+    BINS(progress_bins),
 };
 static const task_key prim_keys[] = {
-    PK(set, 1), PK(ticks, 1), PK(step_rad, 0), PK(stride_m, 0), PK(lift_m, 0),
-    PK(push_m, 0),
+    PK(set, 1, 0.0, 1.0, 0, 0, "0 (paper) or 1 (leg)"),
+    PK(ticks, 1, 1.0, TASK_BINS_MAX, 0, 0, "a whole number of ticks, 1..1048576"),
+    PK(step_rad, 0, 0.0, HUGE_VAL, 1, 0, "an angle > 0 (rad)"),
+    PK(stride_m, 0, 0.0, HUGE_VAL, 1, 0, "a distance > 0 (m)"),
+    PK(lift_m, 0, 0.0, HUGE_VAL, 0, 0, "a height >= 0 (m)"),
+    PK(push_m, 0, 0.0, HUGE_VAL, 0, 0, "a distance >= 0 (m)"),
 };
+#define N_SENSE_KEYS (sizeof sense_keys / sizeof sense_keys[0])
+#define N_PRIM_KEYS (sizeof prim_keys / sizeof prim_keys[0])
+
+/* Is field k of obj in its range (NaN is not)? */
+static int task_field_ok(const void *obj, const task_key *k)
+{
+    const char *f = (const char *)obj + k->offset;
+    double v = k->is_u32 ? (double)*(const uint32_t *)f : *(const double *)f;
+    if (k->lo_open ? !(v > k->lo) : !(v >= k->lo))
+        return 0;
+    return k->hi_open ? v < k->hi : v <= k->hi;
+}
+
+static const task_key *task_bad_field(const nl_quad_sense_cfg *c,
+                                      const nl_quad_primset *p)
+{
+    size_t i;
+    for (i = 0; c && i < N_SENSE_KEYS; i++)
+        if (!task_field_ok(c, &sense_keys[i]))
+            return &sense_keys[i];
+    for (i = 0; p && i < N_PRIM_KEYS; i++)
+        if (!task_field_ok(p, &prim_keys[i]))
+            return &prim_keys[i];
+    return NULL;
+}
+
+int nl_quad_task_check(const nl_quad_sense_cfg *c, const nl_quad_primset *p,
+                       const char **section, const char **key,
+                       const char **rule)
+{
+    const task_key *k;
+    if (section)
+        *section = NULL;
+    if (key)
+        *key = NULL;
+    if (rule)
+        *rule = NULL;
+    if (!c || !p)
+        return NL_QUAD_EINVAL;
+    if ((k = task_bad_field(NULL, p)) || (k = task_bad_field(c, NULL))) {
+        if (rule)
+            *rule = k->rule;
+        return nl_ini_report(NL_QUAD_EVALUE, section, key,
+                             k >= prim_keys && k < prim_keys + N_PRIM_KEYS ?
+                             "primitives" : "sense", k->key);
+    }
+    if (nl_quad_key_count(c) == 0) {
+        if (rule)
+            *rule = "fewer bins: their product, the number of state keys, "
+                    "must fit in 64 bits";
+        return nl_ini_report(NL_QUAD_EVALUE, section, key, "sense", NULL);
+    }
+    return NL_QUAD_OK;
+}
 
 static int set_task_key(void *obj, const task_key *keys, size_t n,
                         const char *key, const char *value)
@@ -690,8 +773,10 @@ static int set_task_key(void *obj, const task_key *keys, size_t n,
             continue;
         if (keys[i].is_u32) {
             uint32_t v;
-            /* Bins are small counts; 1 << 20 bounds them well inside 64 bits. */
-            int st = parse_u32(value, 0, 1u << 20, &v);
+            /* Any count up to the bins' bound; the range of the key is
+             * nl_quad_task_check's (so a file and code are held to one
+             * rule). */
+            int st = parse_u32(value, 0, (uint32_t)TASK_BINS_MAX, &v);
             if (st == NL_QUAD_OK)
                 *(uint32_t *)((char *)obj + keys[i].offset) = v;
             return st;
@@ -714,14 +799,12 @@ int nl_quad_task_set(nl_quad_sense_cfg *c, nl_quad_primset *p,
     if (strcmp(section, "sense") == 0) {
         if (!c)
             return NL_QUAD_ESECTION;
-        return set_task_key(c, sense_keys, sizeof sense_keys / sizeof sense_keys[0],
-                            key, value);
+        return set_task_key(c, sense_keys, N_SENSE_KEYS, key, value);
     }
     if (strcmp(section, "primitives") == 0) {
         if (!p)
             return NL_QUAD_ESECTION;
-        return set_task_key(p, prim_keys, sizeof prim_keys / sizeof prim_keys[0],
-                            key, value);
+        return set_task_key(p, prim_keys, N_PRIM_KEYS, key, value);
     }
     return NL_QUAD_ESECTION;
 }

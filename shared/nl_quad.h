@@ -283,6 +283,22 @@ int nl_quad_primset_apply(const nl_quad_robot *r, const nl_quad_primset *p,
 int nl_quad_task_set(nl_quad_sense_cfg *c, nl_quad_primset *p,
                      const char *section, const char *key, const char *value);
 
+/* Check task settings (from a file or from code) against the rules of
+ * their keys: primitives set 0 or 1, ticks 1..2^20, step_rad and stride_m
+ * > 0, lift_m and push_m >= 0; sense goal_m, tilt_limit_rad and the
+ * *_max ranges > 0, 0 <= fall_ratio < 1, every *_bins 1..2^20, foot_lift
+ * 0 or 1, lift_threshold_m >= 0, and the bins' product (the state keys,
+ * nl_quad_key_count) within 64 bits.  NL_QUAD_OK, or NL_QUAD_EVALUE with
+ * *section ("primitives" / "sense"), *key (NULL when the bins' product is
+ * too large) and *rule (what the key takes, for the fix) naming the first
+ * problem, static strings; each pointer may be NULL.  NL_QUAD_EINVAL for
+ * NULL c or p.  The primitive set and the sensing accept exactly the
+ * settings this passes (nl_quad_primset_count > 0, nl_quad_key_count >
+ * 0). */
+int nl_quad_task_check(const nl_quad_sense_cfg *c, const nl_quad_primset *p,
+                       const char **section, const char **key,
+                       const char **rule);
+
 /* ---- Q-learning reward (spec section 3, quadruped) -------------------------- */
 
 /* -0.1 per action + 100 * progress_delta_m - 200 if the action ended in a
