@@ -417,6 +417,79 @@ static int write_twice(const struct ini_kind *k, int section_twice,
     return want;
 }
 
+/* Lines inih cannot take whole (found by the INI fuzzers): a line over
+ * 199 characters came back in pieces, its tail read as a line of its own
+ * (here a comment's tail became "[loop] rate_hz = 5"), and a NUL byte
+ * cut a line short unseen.  Both are refused for every kind of file (one
+ * reader), naming the line; a line of exactly 199 characters is fine. */
+static void test_ini_long_line_and_nul_refused(void **state)
+{
+    const char *path = fw_test_path("long.ini");
+    char text[1024], err[1024];
+    static const char nul[] = "[loop]\nrate_hz = 50\0 60\n";
+    fw_config c;
+    FILE *f;
+    size_t i;
+    int n;
+    (void)state;
+    n = snprintf(text, sizeof text, "[loop]\n; %0*d", 197 - 2, 0);
+    snprintf(text + n, sizeof text - (size_t)n, "rate_hz = 5\n");
+    for (i = 0; i < sizeof ini_kinds / sizeof ini_kinds[0]; i++) {
+        fw_test_write(path, text);
+        err[0] = 0;
+        assert_int_equal(ini_kinds[i].load(path, err, sizeof err), -EINVAL);
+        if (!strstr(err, ":2: a line longer than 199 characters") ||
+            !strstr(err, "fix: shorten it"))
+            fail_msg("%s: \"%s\"", ini_kinds[i].kind, err);
+    }
+    printf("long line: %s\n", err);
+    /* 199 characters and the newline: read whole */
+    n = snprintf(text, sizeof text, "[loop]\nrate_hz = 5 ; %0*d\n", 199 - 14, 0);
+    assert_int_equal(n, 7 + 199 + 1);
+    snprintf(text + n, sizeof text - (size_t)n, "bias_s = 1\n");
+    fw_test_write(path, text);
+    fw_config_default(&c);
+    assert_int_equal(fw_config_load(&c, path, err, sizeof err), 0);
+    assert_true(c.rate_hz == 5.0 && c.bias_s == 1.0);
+    /* a NUL byte (memory through fw_config_read, as the fuzzer reads) */
+    f = fmemopen((void *)nul, sizeof nul - 1, "r");
+    assert_non_null(f);
+    fw_config_default(&c);
+    assert_int_equal(fw_config_read(&c, f, "nul.ini", err, sizeof err), -EINVAL);
+    fclose(f);
+    printf("NUL: %s\n", err);
+    assert_non_null(strstr(err, "nul.ini:2: a NUL byte; fix:"));
+}
+
+/* Task settings the firmware took before (found by the task fuzzer):
+ * set = 7 left the sensing uninitialised, out-of-range values loaded and
+ * only failed later without a line.  Now each names the file, key and
+ * fix. */
+static void test_bad_task_settings(void **state)
+{
+    const char *path = fw_test_path("task.ini");
+    char err[1024];
+    (void)state;
+    fw_test_write(path, "[primitives]\nset = 7\n");
+    assert_int_equal(load_task(path, err, sizeof err), -EINVAL);
+    assert_non_null(strstr(err, ":2: [primitives] set = 7: no such primitive "
+                           "set; fix: 0 (paper) or 1 (leg)"));
+    fw_test_write(path, "[primitives]\nset = 0\n[sense]\nroll_bins = 0\n");
+    assert_int_equal(load_task(path, err, sizeof err), -EINVAL);
+    assert_non_null(strstr(err, "[sense] roll_bins: out of range; fix: a "
+                           "whole number of bins"));
+    fw_test_write(path, "[primitives]\nticks = 0\n");
+    assert_int_equal(load_task(path, err, sizeof err), -EINVAL);
+    assert_non_null(strstr(err, "[primitives] ticks: out of range; fix:"));
+    fw_test_write(path, "[sense]\nroll_bins = 1048576\npitch_bins = 1048576\n"
+                        "rate_bins = 1048576\nheight_bins = 1048576\n");
+    assert_int_equal(load_task(path, err, sizeof err), -EINVAL);
+    printf("too many bins: %s\n", err);
+    assert_non_null(strstr(err, "[sense]: out of range; fix: fewer bins"));
+    fw_test_write(path, "[primitives]\nset = 0\n[trainer]\nalgo = nl\n");
+    assert_int_equal(load_task(path, err, sizeof err), 0);
+}
+
 static void test_ini_section_or_key_twice_refused(void **state)
 {
     const char *path = fw_test_path("twice.ini");
@@ -472,6 +545,8 @@ int fw_test_config(void)
         cmocka_unit_test(test_python_written_imu_settings),
         cmocka_unit_test(test_bad_robot),
         cmocka_unit_test(test_ini_section_or_key_twice_refused),
+        cmocka_unit_test(test_ini_long_line_and_nul_refused),
+        cmocka_unit_test(test_bad_task_settings),
     };
     return cmocka_run_group_tests_name("firmware config", tests, NULL, NULL);
 }

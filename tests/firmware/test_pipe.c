@@ -7,6 +7,7 @@
 
 #include <ctype.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -223,6 +224,69 @@ static void test_pipe_silent_bridge_times_out(void **state)
     assert_int_equal(pthread_join(b->th, NULL), 0);
 }
 
+/* One read of 2 bytes on a bus whose bridge sends `replies` (after its
+ * HELLO answer) and then closes: what the read returns, and the bus's
+ * stream error after it (the firmware's requests go to /dev/null). */
+static int read_with_replies(const char *replies, size_t n, int *stream_err,
+                             int *next)
+{
+    i2c_bus bus;
+    uint8_t v[2];
+    int fds[2], out = open("/dev/null", O_WRONLY), rc;
+    static const char hello[] = "OK needsbot-sitl 1\n";
+    assert_true(out >= 0);
+    assert_int_equal(pipe(fds), 0);
+    assert_int_equal(write(fds[1], hello, sizeof hello - 1), sizeof hello - 1);
+    assert_int_equal(write(fds[1], replies, n), (ssize_t)n);
+    close(fds[1]);
+    assert_int_equal(i2c_pipe_open(&bus, fds[0], out, 0), 0);
+    rc = i2c_read_reg(&bus, 0x68, 0x3b, v, sizeof v);
+    *stream_err = i2c_pipe_error(&bus);
+    *next = i2c_read_reg(&bus, 0x68, 0x3b, v, sizeof v);
+    i2c_close(&bus);
+    close(fds[0]);
+    close(out);
+    return rc;
+}
+
+/* Replies out of protocol (found by the pipe fuzzer, tests/fuzz/
+ * fuzz_pipe.c): each fails the stream with -EPROTO, and the next call
+ * returns the same at once (it would read the reply meant for another
+ * request).  An errno the bridge sends is returned as it is. */
+static void test_pipe_out_of_protocol_replies(void **state)
+{
+    static const struct {
+        const char *text;
+        size_t n;
+        int rc, failed;
+    } cases[] = {
+        /* atoi overflowed: -1215752191 came back as an "errno" */
+        {"ERR 99999999999\nOK 0102\n", 24, -EPROTO, -EPROTO},
+        {"ERR 0\nOK 0102\n", 14, -EPROTO, -EPROTO},
+        {"ERR -5\nOK 0102\n", 15, -EPROTO, -EPROTO},
+        /* more bytes than asked: accepted before */
+        {"OK 0102 ff\nOK 0102\n", 19, -EPROTO, -EPROTO},
+        /* a NUL hid the rest of the line */
+        {"OK 0102\0ff\nOK 0102\n", 19, -EPROTO, -EPROTO},
+        /* malformed data: the stream stayed up, out of step, before */
+        {"OK 01zz\nOK 0102\n", 16, -EPROTO, -EPROTO},
+        /* the bridge's own answers */
+        {"ERR 6\nOK 0102\n", 14, -ENXIO, 0},
+        {"OK 0102\nOK 0102\n", 16, 0, 0},
+    };
+    size_t i;
+    (void)state;
+    for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        int err, next, rc = read_with_replies(cases[i].text, cases[i].n,
+                                              &err, &next);
+        if (rc != cases[i].rc || err != cases[i].failed ||
+            next != (cases[i].failed ? cases[i].failed : 0))
+            fail_msg("case %zu: read %d (expected %d), stream %d (expected "
+                     "%d), next read %d", i, rc, cases[i].rc, err,
+                     cases[i].failed, next);
+    }
+}
+
 /* Test hook: counts the ticks run. */
 static void sitl_tick_hook(fw_runtime *r, void *user)
 {
@@ -300,6 +364,7 @@ int fw_test_pipe(void)
         cmocka_unit_test(test_pipe_drivers),
         cmocka_unit_test(test_pipe_version_and_eof),
         cmocka_unit_test(test_pipe_silent_bridge_times_out),
+        cmocka_unit_test(test_pipe_out_of_protocol_replies),
         cmocka_unit_test(test_loop_stops_on_silent_bridge),
     };
     return cmocka_run_group_tests_name("firmware SITL pipe bus", tests, NULL, NULL);

@@ -336,6 +336,91 @@ static void test_task_keys(void **state)
     assert_double_equal(nl_quad_ql_reward(0.0, 1), -200.1, 1e-12);
 }
 
+/* The task settings' ranges, one rule for a file and for code
+ * (nl_quad_task_check, which fw_task_read applies): each bad field named
+ * with what it takes; the state key's bins within 64 bits. */
+static void test_task_check(void **state)
+{
+    nl_quad_sense_cfg c;
+    nl_quad_primset p;
+    const char *sec, *key, *rule;
+    (void)state;
+    nl_quad_sense_default(&c, NL_QUAD_SET_LEG);
+    nl_quad_primset_default(&p, NL_QUAD_SET_LEG);
+    assert_int_equal(nl_quad_task_check(&c, &p, &sec, &key, &rule), NL_QUAD_OK);
+    p.set = 7;   /* a file's set = 7 left the sensing unset before */
+    assert_int_equal(nl_quad_task_check(&c, &p, &sec, &key, &rule), NL_QUAD_EVALUE);
+    assert_string_equal(sec, "primitives");
+    assert_string_equal(key, "set");
+    assert_non_null(strstr(rule, "0 (paper) or 1 (leg)"));
+    nl_quad_primset_default(&p, NL_QUAD_SET_LEG);
+    c.roll_bins = 0;
+    assert_int_equal(nl_quad_task_check(&c, &p, &sec, &key, &rule), NL_QUAD_EVALUE);
+    assert_string_equal(sec, "sense");
+    assert_string_equal(key, "roll_bins");
+    nl_quad_sense_default(&c, NL_QUAD_SET_LEG);
+    c.fall_ratio = 1.0;  /* the upper bound is open */
+    assert_int_equal(nl_quad_task_check(&c, &p, &sec, &key, &rule), NL_QUAD_EVALUE);
+    assert_string_equal(key, "fall_ratio");
+    c.fall_ratio = NAN;
+    assert_int_equal(nl_quad_task_check(&c, &p, &sec, &key, &rule), NL_QUAD_EVALUE);
+    nl_quad_sense_default(&c, NL_QUAD_SET_LEG);
+    c.roll_bins = c.pitch_bins = c.rate_bins = c.height_bins = 1u << 20;
+    assert_int_equal(nl_quad_task_check(&c, &p, &sec, &key, &rule), NL_QUAD_EVALUE);
+    assert_string_equal(sec, "sense");
+    assert_null(key);
+    assert_non_null(strstr(rule, "64 bits"));
+    assert_int_equal(nl_quad_task_check(NULL, &p, NULL, NULL, NULL), NL_QUAD_EINVAL);
+}
+
+/* Links so long that their squares leave the doubles (1e200 m: found by
+ * the robot.ini fuzzer): the inverse kinematics said NL_QUAD_OK with NaN
+ * angles; now out of reach, and a NaN point too. */
+static void test_ik_extreme_geometry(void **state)
+{
+    nl_quad_robot r;
+    double p[3], q[3] = {0.0, 0.0, 0.0};
+    uint32_t l;
+    (void)state;
+    test_load_robot(&r);
+    r.upper_m = r.lower_m = 1e200;
+    for (l = 0; l < NL_QUAD_LEGS; l++) {
+        int st;
+        nl_quad_foot_position(&r, l, r.rest_rad + 3 * l, p);
+        st = nl_quad_leg_ik(&r, l, p, q);
+        assert_true(st == NL_QUAD_EREACH ||
+                    (st == NL_QUAD_OK && isfinite(q[0]) && isfinite(q[1]) &&
+                     isfinite(q[2])));
+    }
+    test_load_robot(&r);
+    p[0] = NAN;
+    p[1] = p[2] = 0.0;
+    assert_int_equal(nl_quad_leg_ik(&r, 0, p, q), NL_QUAD_EREACH);
+}
+
+/* A value far outside a narrow bin range (roll_max_rad = 1e-300: found by
+ * the task fuzzer) went through a double -> long conversion out of range
+ * (undefined; UBSan in the asan build): it is the end bin. */
+static void test_sense_bins_far_outside(void **state)
+{
+    nl_quad_robot r;
+    nl_quad_sense_cfg c;
+    nl_quad_obs o;
+    uint64_t key;
+    (void)state;
+    test_load_robot(&r);
+    nl_quad_sense_default(&c, NL_QUAD_SET_PAPER);
+    c.roll_max_rad = 1e-300;
+    memset(&o, 0, sizeof o);
+    memcpy(o.targets, r.rest_rad, sizeof o.targets);
+    o.roll = 0.3;
+    assert_int_equal(nl_quad_sense(&r, &c, &o, NULL, &key), NL_QUAD_OK);
+    assert_int_equal(key % c.roll_bins, c.roll_bins - 1);
+    o.roll = -0.3;
+    assert_int_equal(nl_quad_sense(&r, &c, &o, NULL, &key), NL_QUAD_OK);
+    assert_int_equal(key % c.roll_bins, 0);
+}
+
 int test_quad_group(void)
 {
     const struct CMUnitTest tests[] = {
@@ -349,6 +434,9 @@ int test_quad_group(void)
         cmocka_unit_test(test_paper_set),
         cmocka_unit_test(test_leg_set),
         cmocka_unit_test(test_task_keys),
+        cmocka_unit_test(test_task_check),
+        cmocka_unit_test(test_ik_extreme_geometry),
+        cmocka_unit_test(test_sense_bins_far_outside),
     };
     return cmocka_run_group_tests_name("shared: nl_quad", tests, NULL, NULL);
 }
