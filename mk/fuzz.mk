@@ -85,8 +85,9 @@ $(FUZZ_BUILD)/fuzz_$(1): tests/fuzz/fuzz_$(1).c $(wildcard tests/fuzz/*.h) \
 test-fuzz-$(1): $(FUZZ_BUILD)/fuzz_$(1)
 	@rm -rf $(FUZZ_BUILD)/work/$(1) && mkdir -p $(FUZZ_BUILD)/work/$(1) $(FUZZ_BUILD)/artifacts/$(1)
 	@cp $(FUZZ_SEEDS)/$(1)/* $(FUZZ_BUILD)/work/$(1)/
+	@: > $(FUZZ_BUILD)/test-fuzz-$(1).log
 	@$(if $(call FUZZ_REGRESSIONS,$(1)),$(FUZZ_BUILD)/fuzz_$(1) $(call FUZZ_LIMITS,$(1)) \
-	  $(call FUZZ_REGRESSIONS,$(1)) > $(FUZZ_BUILD)/test-fuzz-$(1).log 2>&1 || \
+	  $(call FUZZ_REGRESSIONS,$(1)) >> $(FUZZ_BUILD)/test-fuzz-$(1).log 2>&1 || \
 	  { tail -n 40 $(FUZZ_BUILD)/test-fuzz-$(1).log >&2; \
 	    echo "test-fuzz-$(1): a regression input crashes again (tests/fuzz/regressions/$(1)/)" >&2; exit 1; },true)
 	@$(FUZZ_BUILD)/fuzz_$(1) $(FUZZ_BUILD)/work/$(1) -seed=1 \

@@ -44,6 +44,7 @@ const char *nl_quad_strerror(int status)
     case NL_QUAD_EREST: return "rest pose outside the joint limits: put rest_rad between lower_rad and upper_rad";
     case NL_QUAD_ECHANNEL: return "servo channel used by two joints: give every joint its own PCA9685 channel";
     case NL_QUAD_EREACH: return "foot position out of the leg's reach";
+    case NL_QUAD_ESTAND: return "the rest pose does not stand: at rest_rad the feet (upper_m, lower_m, foot_radius_m below hip_z_m) must reach below the body centre (standing height > 0); fix: check the signs of hip_z_m and the rest angles";
     default: return "unknown nl_quad status code";
     }
 }
@@ -301,6 +302,9 @@ int nl_quad_robot_check(const nl_quad_robot *r, const char **section,
         return nl_ini_report(NL_QUAD_EVALUE, section, key, "servo", "deadband_rad");
     if (r->abd_offset_m < 0.0)
         return nl_ini_report(NL_QUAD_EVALUE, section, key, "leg", "abd_offset_m");
+    /* Not > 0 also refuses NaN (and inf - inf of absurd lengths). */
+    if (!(nl_quad_stand_height(r) > 0.0) || !isfinite(nl_quad_stand_height(r)))
+        return nl_ini_report(NL_QUAD_ESTAND, section, key, "leg", "hip_z_m");
     return NL_QUAD_OK;
 }
 

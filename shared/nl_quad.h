@@ -57,7 +57,9 @@ enum nl_quad_status {
     NL_QUAD_ELIMITS = -6,   /* joint lower_rad >= upper_rad */
     NL_QUAD_EREST = -7,     /* rest_rad outside [lower_rad, upper_rad] */
     NL_QUAD_ECHANNEL = -8,  /* servo channel used twice */
-    NL_QUAD_EREACH = -9     /* inverse kinematics: foot out of reach */
+    NL_QUAD_EREACH = -9,    /* inverse kinematics: foot out of reach */
+    NL_QUAD_ESTAND = -10    /* the rest pose does not stand: standing
+                               height (nl_quad_stand_height) not > 0 */
 };
 
 /* Message for a status code: static string, never NULL, names the
@@ -122,9 +124,12 @@ int nl_quad_robot_set(nl_quad_robot *r, const char *section, const char *key,
                       const char *value);
 
 /* Check a filled description: every key set, lengths and masses > 0,
- * lower_rad < upper_rad, rest within the limits, channels distinct.
+ * lower_rad < upper_rad, rest within the limits, channels distinct, and
+ * the rest pose standing on its feet (nl_quad_stand_height > 0: else the
+ * basic need's height term divides by zero or turns over).
  * Returns NL_QUAD_OK or the first problem (NL_QUAD_EMISSING,
- * NL_QUAD_EVALUE, NL_QUAD_ELIMITS, NL_QUAD_EREST, NL_QUAD_ECHANNEL); then
+ * NL_QUAD_EVALUE, NL_QUAD_ELIMITS, NL_QUAD_EREST, NL_QUAD_ECHANNEL,
+ * NL_QUAD_ESTAND: reported as [leg] hip_z_m); then
  * *section and *key (each may be NULL) point to static strings naming the
  * offending [section] and key, e.g. "joint.fl_knee", "lower_rad". */
 int nl_quad_robot_check(const nl_quad_robot *r, const char **section,

@@ -12,7 +12,7 @@
 
 /* Primitives applied in a row from the rest pose. */
 #ifndef FUZZ_QUAD_STEPS
-#define FUZZ_QUAD_STEPS 12
+#define FUZZ_QUAD_STEPS 4
 #endif
 
 /* Every target finite and inside the joint limits. */

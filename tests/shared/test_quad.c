@@ -398,6 +398,34 @@ static void test_ik_extreme_geometry(void **state)
     assert_int_equal(nl_quad_leg_ik(&r, 0, p, q), NL_QUAD_EREACH);
 }
 
+/* A rest pose with the feet level with the body centre (standing height
+ * exactly 0: found by the robot.ini fuzzer) made the basic need NaN (0 /
+ * 0 in its height term); the check refuses it, and one with the feet
+ * above. */
+static void test_robot_must_stand(void **state)
+{
+    nl_quad_robot r;
+    const char *s, *k;
+    uint32_t j;
+    (void)state;
+    test_load_robot(&r);
+    r.hip_z_m = 1.0;
+    r.upper_m = r.lower_m = 0.25;
+    r.foot_radius_m = 0.5;
+    for (j = 0; j < NL_QUAD_JOINTS; j++)
+        r.rest_rad[j] = 0.0 < r.lower_rad[j] ? r.lower_rad[j] : 0.0 > r.upper_rad[j] ? r.upper_rad[j] : 0.0;
+    assert_true(nl_quad_stand_height(&r) == 0.0);
+    assert_int_equal(nl_quad_robot_check(&r, &s, &k), NL_QUAD_ESTAND);
+    assert_string_equal(s, "leg");
+    assert_string_equal(k, "hip_z_m");
+    assert_non_null(strstr(nl_quad_strerror(NL_QUAD_ESTAND), "fix"));
+    r.hip_z_m = 2.0;
+    assert_int_equal(nl_quad_robot_check(&r, &s, &k), NL_QUAD_ESTAND);
+    test_load_robot(&r);
+    assert_true(nl_quad_stand_height(&r) > 0.0);
+    assert_int_equal(nl_quad_robot_check(&r, &s, &k), NL_QUAD_OK);
+}
+
 /* A value far outside a narrow bin range (roll_max_rad = 1e-300: found by
  * the task fuzzer) went through a double -> long conversion out of range
  * (undefined; UBSan in the asan build): it is the end bin. */
@@ -436,6 +464,7 @@ int test_quad_group(void)
         cmocka_unit_test(test_task_keys),
         cmocka_unit_test(test_task_check),
         cmocka_unit_test(test_ik_extreme_geometry),
+        cmocka_unit_test(test_robot_must_stand),
         cmocka_unit_test(test_sense_bins_far_outside),
     };
     return cmocka_run_group_tests_name("shared: nl_quad", tests, NULL, NULL);
