@@ -167,17 +167,17 @@ static void ctx_init(parse_ctx *p, FILE *f, const char *name, void *target,
     p->target = target;
 }
 
-/* Open path and run read(target, f, path, err, errlen) on it: its return,
- * or -errno when path cannot be opened (err: fw_ini_open's). */
-static int load_path(int (*read)(void *, FILE *, const char *, char *,
-                                 size_t),
+/* Open path and run reader(target, f, path, err, errlen) on it: its
+ * return, or -errno when path cannot be opened (err: fw_ini_open's). */
+static int load_path(int (*reader)(void *, FILE *, const char *, char *,
+                                   size_t),
                      void *target, const char *path, char *err, size_t errlen)
 {
     int rc;
     FILE *f = fw_ini_open(path, &rc, err, errlen);
     if (!f)
         return rc;
-    rc = read(target, f, path, err, errlen);
+    rc = reader(target, f, path, err, errlen);
     fclose(f);
     return rc;
 }

@@ -2,7 +2,7 @@
  * gen_corpus.c - writes the fuzzer's seed policies: real encodings of small
  * trained agents of both kinds, saved at an episode boundary and in the
  * middle of a behaviour, so every branch of the decoder starts from valid
- * bytes.  Run by `make fuzz-corpus` (output committed in tests/fuzz/corpus/);
+ * bytes.  Run by `make fuzz-corpus` (output committed in tests/fuzz/corpus/policy/);
  * `make test-fuzz` never regenerates it.
  *
  *   gen_corpus OUTDIR
