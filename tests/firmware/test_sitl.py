@@ -24,7 +24,7 @@ from needsbot.core.servo import ServoCalibration
 from needsbot.sim.sitl.bridge import Bridge, EnvBody, StandInBody, run_firmware
 
 ROOT = Path(__file__).resolve().parents[2]
-FIRMWARE = ROOT / "build" / "firmware" / "host" / "needsbot"
+FIRMWARE = ROOT / "build" / "firmware" / "host" / "needsbotd"
 CAL = ROOT / "shared" / "servo_calibration.ini"
 
 
@@ -388,7 +388,7 @@ def test_sitl_pi_binary_walks_like_the_host_binary(firmware, trained, tmp_path, 
     qemu-user on the PyBullet robot: the same log (attitude, progress, x,
     state keys, primitives, tick by tick) and the same distance as the host
     build, so the Pi runs the decisions the trainer made."""
-    binary = ROOT / "build" / "firmware" / arch / "needsbot"
+    binary = ROOT / "build" / "firmware" / arch / "needsbotd"
     assert binary.exists(), f"build it first: make firmware-{arch}"
     actions = 60
     runs = {}
