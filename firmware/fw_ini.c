@@ -18,6 +18,7 @@ typedef struct ini_run {
     int line;                 /* lines read so far (inih's count) */
     int indented;             /* this line starts with a space or a tab */
     int header_line;          /* line of the last [section] header read */
+    int key_header_line;      /* header_line when the last key was taken */
     char section[FW_INI_NAME_MAX]; /* section of the last key */
     int started;              /* a key was seen (section[] is set) */
     int failed;               /* 0, or the negative status of the first
@@ -127,7 +128,10 @@ static int take_key(void *user, const char *section, const char *key,
     const fw_ini_name *first;
     if (r->failed)
         return 0;
-    if (!r->started || strcmp(section, r->section)) {
+    /* A new header, even of the section just read ("[loop] a = 1 [loop]
+     * b = 2": inih hands both keys over as [loop]), starts a section. */
+    if (!r->started || r->header_line != r->key_header_line ||
+        strcmp(section, r->section)) {
         first = find(s->section, s->sections, section);
         if (first)
             return refuse(r, -EINVAL, "%s:%d: [%s] given twice (first at "
@@ -143,6 +147,7 @@ static int take_key(void *user, const char *section, const char *key,
                           r->line, section, FW_INI_SECTIONS_MAX,
                           FW_INI_NAME_MAX);
         snprintf(r->section, sizeof r->section, "%s", section);
+        r->key_header_line = r->header_line;
         r->started = 1;
         s->keys = 0;
     }

@@ -519,6 +519,12 @@ static void test_ini_section_or_key_twice_refused(void **state)
                          needle);
         }
     }
+    /* a section given twice in a row: inih hands its keys over as one
+     * section, the reader sees the second header (as needsbot.core.ini) */
+    fw_test_write(path, "[loop]\nrate_hz = 50\n[loop]\nbias_s = 1\n");
+    assert_int_equal(load_runtime(path, err, sizeof err), -EINVAL);
+    printf("section twice in a row: %s\n", err);
+    assert_non_null(strstr(err, ":3: [loop] given twice (first at line 1)"));
     /* a continuation line is no second key, and is refused as what it is */
     fw_test_write(path, "[loop]\nrate_hz = 50\n  60\n");
     assert_int_equal(load_runtime(path, err, sizeof err), -EINVAL);
