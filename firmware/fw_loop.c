@@ -261,7 +261,7 @@ static int tick_run(fw_runtime *rt)
         const double *o = rt->replay.obs;
         if (nl_ctl_due(c) && fw_replay_next(&rt->replay) < 0)
             return safe_stop(rt, FW_STOP_MAX_TICKS, "end of the replay file");
-        sensed = nl_ctl_sense_given(c, o[0], o[1], o + 2, o[5]);
+        sensed = nl_ctl_sense_given(c, o[0], o[1], o + 2, o[6], o[5]);
     } else {
         if ((stop = read_imu(rt, why, sizeof why)) != FW_STOP_NONE)
             return safe_stop(rt, stop, why);

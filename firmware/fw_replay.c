@@ -15,12 +15,16 @@ int fw_replay_next(fw_replay *r)
 {
     char line[512];
     double *v = r->obs;
+    int n;
     do {                             /* skip a header and comments */
         if (!fgets(line, sizeof line, r->f))
             return -1;
     } while (line[0] == '#' || (line[0] >= 'a' && line[0] <= 'z'));
-    if (sscanf(line, "%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3],
-               &v[4], &v[5]) != 6)
+    n = sscanf(line, "%lf,%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2],
+               &v[3], &v[4], &v[5], &v[6]);
+    if (n == 6)
+        v[6] = 0.0;                  /* a file from before the heading */
+    else if (n != 7)
         return -1;
     return 0;
 }

@@ -4,8 +4,8 @@
  * firmware must make the trainer's decisions from the trainer's
  * observations).
  *
- * File: CSV lines "roll,pitch,rate_x,rate_y,rate_z,progress_m" (rad,
- * rad/s, m); lines starting with '#' or a lower-case letter (a header) are
+ * File: CSV lines "roll,pitch,rate_x,rate_y,rate_z,progress_m[,heading]"
+ * (rad, rad/s, m, rad; a line without the heading error has 0); lines starting with '#' or a lower-case letter (a header) are
  * skipped.  The loop takes the next line when a primitive is due and holds
  * it while the primitive runs (the trainer's env step).
  */
@@ -16,15 +16,15 @@
 
 typedef struct fw_replay {
     FILE *f;                  /* NULL: no replay (the IMU is read) */
-    double obs[6];            /* the line held: roll, pitch, rate_x,
-                                 rate_y, rate_z, progress_m */
+    double obs[7];            /* the line held: roll, pitch, rate_x,
+                                 rate_y, rate_z, progress_m, heading */
 } fw_replay;
 
 /* Open path for reading.  0 or the negative errno of fopen. */
 int fw_replay_open(fw_replay *r, const char *path);
 
 /* The next observation line into r->obs.  0, or -1 at the end of the file
- * or at a line that is not six numbers (the replay ends there). */
+ * or at a line that is not six or seven numbers (the replay ends there). */
 int fw_replay_next(fw_replay *r);
 
 /* Close the file (safe on a zeroed or closed fw_replay). */

@@ -159,6 +159,9 @@ static void begin(nl_ctl *c, uint64_t tick)
     c->episode_tick = tick;
     c->range_start_mm = c->range_mm;
     c->progress_m = 0.0;
+    c->yaw_start = c->att.yaw;
+    c->heading = 0.0;
+    c->cos_sum = 0.0;
 }
 
 static int startup_tick(nl_ctl *c, const nl_ctl_raw *raw)
@@ -200,14 +203,36 @@ static void take_range(nl_ctl *c, const nl_ctl_raw *raw)
     }
 }
 
+/* pi and 2 pi to double precision (M_PI is not C99). */
+#define CTL_PI 3.14159265358979323846
+#define CTL_TWO_PI 6.28318530717958647692
+
+/* The heading error of this tick: the filter's yaw (atan2: -pi..pi) minus
+ * the start heading, wrapped once into -pi..pi (the difference of two
+ * angles of -pi..pi lies in -2 pi..2 pi).  A tick after the episode's start
+ * tick adds cos h to the estimate's sum. */
+static void update_heading(nl_ctl *c)
+{
+    double h = c->att.yaw - c->yaw_start;
+    if (h > CTL_PI)
+        h -= CTL_TWO_PI;
+    else if (h < -CTL_PI)
+        h += CTL_TWO_PI;
+    c->heading = h;
+    if (c->ticks - 1 > c->episode_tick)
+        c->cos_sum += cos(h);
+}
+
+/* Progress along the start heading; see nl_ctl_sense. */
 static void update_progress(nl_ctl *c)
 {
     if (c->cfg.progress == NL_CTL_PROGRESS_RANGE && c->range_valid &&
         !c->range_lost)
-        c->progress_m = ((double)c->range_start_mm - c->range_mm) / 1000.0;
+        c->progress_m = ((double)c->range_start_mm - c->range_mm) / 1000.0 +
+                        ((double)c->range_mm / 1000.0 + c->robot->range_x_m) *
+                        (1.0 - cos(c->heading));
     else
-        c->progress_m = c->cfg.estimate_mps *
-                        (double)(c->ticks - 1 - c->episode_tick) * c->dt;
+        c->progress_m = c->cfg.estimate_mps * c->cos_sum * c->dt;
 }
 
 /* nl_quad_sense on what the controller knows now. */
@@ -220,6 +245,7 @@ static void sense_obs(nl_ctl *c)
     memcpy(o->accel, c->accel, sizeof o->accel);
     o->progress_m = c->progress_m;
     memcpy(o->targets, c->targets, sizeof o->targets);
+    o->heading = c->heading;
     nl_quad_sense(c->robot, c->sense, o, c->x, &c->key);
 }
 
@@ -247,6 +273,7 @@ int nl_ctl_sense(nl_ctl *c, const nl_ctl_raw *raw)
     c->ticks++;
     decode(c, raw->imu);
     nl_attitude_update(&c->att, c->accel, c->gyro, c->dt);
+    update_heading(c);
     take_range(c, raw);
     update_progress(c);
     sense_obs(c);
@@ -254,7 +281,8 @@ int nl_ctl_sense(nl_ctl *c, const nl_ctl_raw *raw)
 }
 
 int nl_ctl_sense_given(nl_ctl *c, double roll, double pitch,
-                       const double rate[3], double progress_m)
+                       const double rate[3], double heading,
+                       double progress_m)
 {
     if (!c || !rate || c->phase != NL_CTL_RUNNING)
         return NL_CTL_EINVAL;
@@ -262,6 +290,7 @@ int nl_ctl_sense_given(nl_ctl *c, double roll, double pitch,
     c->att.roll = roll;
     c->att.pitch = pitch;
     memcpy(c->att.rate, rate, sizeof c->att.rate);
+    c->heading = heading;
     c->progress_m = progress_m;
     sense_obs(c);
     return run_status(c);

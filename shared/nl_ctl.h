@@ -14,7 +14,10 @@
  *   raw chip data (MPU-6050 counts, VL53L0X mm)     nl_ctl_raw
  *     -> nl_ctl_sense: start-up, or counts -> SI (imu.ini calibration,
  *        start-up gyro bias removed) -> Mahony attitude (nl_imu.h) ->
- *        progress (range or estimate) -> nl_quad_sense (x, state key)
+ *        heading (the filter's yaw since the episode start: the
+ *        bias-corrected gyro integrated in the world frame) -> progress
+ *        along the start heading (range or estimate) -> nl_quad_sense (x,
+ *        state key)
  *     -> [caller: safety, task judgement]
  *     -> when a primitive is due: nl_ctl_decide (the needs agent's nl_act)
  *        or nl_ctl_apply (a primitive chosen outside: the trainer's
@@ -159,12 +162,22 @@ typedef struct nl_ctl {
     double accel[3];                /* the last sample, m/s^2, calibrated */
     double gyro[3];                 /* rad/s, calibrated, biases removed */
 
+    /* heading */
+    double yaw_start;               /* rad, the filter's yaw at the episode
+                                       start: the start heading */
+    double heading;                 /* rad, -pi..pi: yaw now minus
+                                       yaw_start (+ = turned left) */
+    double cos_sum;                 /* sum of cos(heading) over the episode's
+                                       ticks since its start (the estimate's
+                                       ticks along the start heading) */
+
     /* progress */
     int32_t range_lost;             /* the sensor failed (sticky) */
     int32_t range_valid;            /* range_start_mm is set this run */
     uint32_t range_start_mm;        /* the episode's start range */
     uint32_t range_mm;              /* the last reading */
-    double progress_m;              /* forward progress this episode (m) */
+    double progress_m;              /* progress along the start heading
+                                       this episode (m) */
 
     /* sensing */
     nl_quad_obs obs;                /* what nl_quad_sense saw this tick */
@@ -217,22 +230,28 @@ int nl_ctl_start(nl_ctl *c);
  * ticks (at least one) the bias is taken if the robot was still, the
  * filter restarts, an episode begins: returns NL_CTL_READY (else
  * NL_CTL_STARTUP).
- * RUNNING: the filter's update over dt, the progress (range: (start -
- * now) / 1000 once a reading came in this run; else the estimate:
- * estimate_mps * ticks of the episode * dt), nl_quad_sense on attitude,
- * rates, accel, progress and the targets; returns NL_CTL_DUE or
+ * RUNNING: the filter's update over dt, the heading h = yaw - yaw_start
+ * wrapped to -pi..pi, the progress along the start heading (range, once a
+ * reading came in this run: the body centre's distance to the wall ahead
+ * is (range + range_x_m) cos h for a wall square to the start heading, so
+ * progress = (start - now) / 1000 + (now / 1000 + range_x_m) (1 - cos h),
+ * which is (start - now) / 1000 exactly when h = 0; else the estimate:
+ * estimate_mps * dt * the sum of cos h over the episode's ticks, which is
+ * estimate_mps * ticks * dt exactly when h = 0), nl_quad_sense on attitude,
+ * heading, rates, accel, progress and the targets; returns NL_CTL_DUE or
  * NL_CTL_LIMIT when a primitive is due, NL_CTL_HOLD otherwise.  With no
  * episode open (after nl_ctl_end_episode) it goes on filtering and sensing:
  * the firmware watches the attitude so while it waits for the robot to be
  * level.  NL_CTL_EINVAL for NULL or phase IDLE. */
 int nl_ctl_sense(nl_ctl *c, const nl_ctl_raw *raw);
 
-/* A running tick's sensing from an attitude and progress given by the
- * caller instead of the chips' data (the firmware's --replay of a
- * trainer's observations: golden traces).  rate[3] rad/s.  The same
- * returns as nl_ctl_sense in RUNNING; NL_CTL_EINVAL outside it. */
+/* A running tick's sensing from an attitude, heading error (rad) and
+ * progress given by the caller instead of the chips' data (the firmware's
+ * --replay of a trainer's observations: golden traces).  rate[3] rad/s.
+ * The same returns as nl_ctl_sense in RUNNING; NL_CTL_EINVAL outside it. */
 int nl_ctl_sense_given(nl_ctl *c, double roll, double pitch,
-                       const double rate[3], double progress_m);
+                       const double rate[3], double heading,
+                       double progress_m);
 
 /* 1 when a primitive is due at this running tick: after nl_ctl_sense
  * returned DUE or LIMIT and before the decision; also before the sense of
@@ -273,7 +292,8 @@ int nl_ctl_end_episode(nl_ctl *c, int failed);
 
 /* Begin the next episode at this running tick (after nl_ctl_end_episode,
  * on NL_CTL_LIMIT): the agent's nl_begin_episode, action count 0,
- * progress counted from here (the last range reading is the new start),
+ * progress counted from here (the last range reading is the new start,
+ * the yaw now the new start heading),
  * and the tick sensed again with that progress, so its decision sees the
  * new episode.  Returns what nl_ctl_sense would (DUE normally), or
  * NL_CTL_EINVAL (not running, or an episode still open). */

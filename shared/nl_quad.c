@@ -430,6 +430,12 @@ int nl_quad_sense_default(nl_quad_sense_cfg *c, uint32_t set)
     /* Below half the leg set's lift height (0.025 m). */
     c->lift_threshold_m = 0.01;
     c->progress_bins = 1;
+    /* Off by default: a policy.ini written before the heading existed has
+     * no heading keys and must read as the sensing it was trained with.
+     * The trainer's defaults switch it on (trainer/quadruped.py). */
+    c->heading_bins = 1;
+    c->heading_max_rad = 0.3;
+    c->heading_limit_rad = 0.0;
     if (set == NL_QUAD_SET_LEG) {
         /* The leg set's stance feet sit at front - k * push (k = 0..3), 4
          * distinct x values over the stride: 4 bins tell them apart. */
@@ -448,7 +454,8 @@ static int sense_cfg_ok(const nl_quad_sense_cfg *c)
     return c->goal_m > 0.0 && c->tilt_limit_rad > 0.0 && c->fall_ratio >= 0.0 &&
            c->fall_ratio < 1.0 && c->roll_bins >= 1 && c->pitch_bins >= 1 &&
            c->rate_bins >= 1 && c->height_bins >= 1 && c->foot_x_bins >= 1 &&
-           c->progress_bins >= 1 && c->foot_lift <= 1 &&
+           c->progress_bins >= 1 && c->heading_bins >= 1 && c->foot_lift <= 1 &&
+           c->heading_max_rad > 0.0 && c->heading_limit_rad >= 0.0 &&
            c->roll_max_rad > 0.0 && c->pitch_max_rad > 0.0 &&
            c->rate_max_rad_s > 0.0 && c->foot_x_max_m > 0.0 &&
            c->lift_threshold_m >= 0.0;
@@ -482,6 +489,7 @@ static uint32_t key_radices(const nl_quad_sense_cfg *c, uint32_t rad[16])
         rad[n++] = c->foot_lift ? 2u : 1u;
     }
     rad[n++] = c->progress_bins;
+    rad[n++] = c->heading_bins;
     return n;
 }
 
@@ -519,6 +527,8 @@ int nl_quad_sense(const nl_quad_robot *r, const nl_quad_sense_cfg *c,
         tilt = acos(clip(ct, -1.0, 1.0));
         x[0] = clip(1.0 - tilt / c->tilt_limit_rad, 0.0, 1.0) *
                clip((h - hmin) / (h0 - hmin), 0.0, 1.0);
+        if (c->heading_limit_rad > 0.0)
+            x[0] *= clip(1.0 - fabs(o->heading) / c->heading_limit_rad, 0.0, 1.0);
         x[1] = clip(1.5 * o->progress_m / c->goal_m, 0.0, 1.5);
     }
     if (key) {
@@ -540,6 +550,8 @@ int nl_quad_sense(const nl_quad_robot *r, const nl_quad_sense_cfg *c,
             bins[n++] = (c->foot_lift && p[2] - p0[2] > c->lift_threshold_m) ? 1u : 0u;
         }
         bins[n++] = bin_of(o->progress_m, 0.0, c->goal_m, c->progress_bins);
+        bins[n++] = bin_of(o->heading, -c->heading_max_rad, c->heading_max_rad,
+                           c->heading_bins);
         key_radices(c, rad);
         for (i = 0; i < n; i++) {
             k += mul * bins[i];
@@ -675,6 +687,7 @@ static const task_key sense_keys[] = {
     SK(pitch_max_rad, 0), SK(rate_bins, 1), SK(rate_max_rad_s, 0),
     SK(height_bins, 1), SK(foot_x_bins, 1), SK(foot_x_max_m, 0),
     SK(foot_lift, 1), SK(lift_threshold_m, 0), SK(progress_bins, 1),
+    SK(heading_bins, 1), SK(heading_max_rad, 0), SK(heading_limit_rad, 0),
 };
 static const task_key prim_keys[] = {
     PK(set, 1), PK(ticks, 1), PK(step_rad, 0), PK(stride_m, 0), PK(lift_m, 0),

@@ -12,7 +12,8 @@
  *      inih handler and of the Python loader, nl_quad_robot_check() says
  *      which key is missing or wrong.
  *   2. Leg kinematics (forward and inverse) from that description.
- *   3. Sensing: IMU attitude (roll, pitch), body rates, the commanded joint
+ *   3. Sensing: IMU attitude (roll, pitch), heading error (yaw since the
+ *      episode start), body rates, the commanded joint
  *      targets and a forward-progress measurement -> the satisfaction
  *      variables x[0] (basic: tilt and a height estimate from the COMMANDED
  *      joints, never ground truth) and x[1] (growth: progress toward the
@@ -184,6 +185,17 @@ typedef struct nl_quad_sense_cfg {
                                  foot above rest by > lift_threshold_m) */
     double lift_threshold_m;  /* lift_threshold_m (0.01) */
     uint32_t progress_bins;   /* progress_bins: progress over [0, goal] (1) */
+    uint32_t heading_bins;    /* heading_bins: the heading error (yaw since
+                                 the episode start) over +-heading_max_rad
+                                 (1: not in the key; 3: right / straight /
+                                 left, straight = within heading_max / 3) */
+    double heading_max_rad;   /* heading_max_rad (0.3: straight is +-0.1 rad,
+                                 5.7 deg; walking the 1 m goal with a heading
+                                 error growing to 0.1 rad ends about 0.05 m
+                                 to the side) */
+    double heading_limit_rad; /* heading_limit_rad: a basic-need condition,
+                                 x_basic's heading term clip(1 - |heading| /
+                                 heading_limit_rad, 0, 1); 0 = off (0) */
 } nl_quad_sense_cfg;
 
 /* What the robot senses in one control tick. */
@@ -197,6 +209,9 @@ typedef struct nl_quad_obs {
                                  range sensor (start range - range now) or an
                                  odometry estimate */
     double targets[NL_QUAD_JOINTS];  /* commanded joint targets, rad */
+    double heading;           /* heading error, rad, -pi..pi: the IMU's yaw
+                                 since the episode start (+ = turned left,
+                                 counter-clockwise seen from above) */
 } nl_quad_obs;
 
 /* Defaults for a primitive set (NL_QUAD_SET_*): the values in the comments
@@ -207,12 +222,14 @@ int nl_quad_sense_default(nl_quad_sense_cfg *c, uint32_t set);
 /* Satisfaction variables and state key for one observation.
  * x[0] basic = clip(1 - tilt / tilt_limit, 0, 1)
  *              * clip((h - fall_ratio h0) / ((1 - fall_ratio) h0), 0, 1)
+ *              [* clip(1 - |heading| / heading_limit, 0, 1) if heading_limit > 0]
  *   with tilt = acos(cos roll cos pitch), h = nl_quad_height_estimate of the
  *   commanded targets, h0 = nl_quad_stand_height;
  * x[1] growth = clip(1.5 * progress_m / goal_m, 0, 1.5).
  * *key: the bins as a mixed-radix number (exact, no hash): roll, pitch,
  * roll rate, pitch rate, height, per leg foot x and lifted bit, progress,
- * first variable least significant.  x or key may be NULL.
+ * heading, first variable least significant (heading_bins 1 gives the keys
+ * of the sensing before the heading existed).  x or key may be NULL.
  * NL_QUAD_OK, NL_QUAD_EINVAL (NULL r/c/o, bad cfg, key would need more than
  * 64 bits). */
 int nl_quad_sense(const nl_quad_robot *r, const nl_quad_sense_cfg *c,

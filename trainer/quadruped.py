@@ -82,10 +82,11 @@ QL_OPTIONS = (
 # shared/nl_quad.h nl_quad_sense_default, nl_quad_primset_default).
 SENSE_OPTIONS = ("tilt_limit_rad", "roll_bins", "roll_max_rad", "pitch_bins", "pitch_max_rad",
                  "rate_bins", "rate_max_rad_s", "height_bins", "foot_x_bins", "foot_x_max_m",
-                 "foot_lift", "lift_threshold_m", "progress_bins", "fall_ratio")
+                 "foot_lift", "lift_threshold_m", "progress_bins", "fall_ratio",
+                 "heading_bins", "heading_max_rad", "heading_limit_rad")
 PRIM_OPTIONS = ("step_rad", "stride_m", "lift_m", "push_m")
 _INT_SENSE = {"roll_bins", "pitch_bins", "rate_bins", "height_bins", "foot_x_bins",
-              "foot_lift", "progress_bins"}
+              "foot_lift", "progress_bins", "heading_bins"}
 
 
 def _flag(dest: str) -> str:

@@ -24,12 +24,14 @@ SET_NAMES = {v: k for k, v in SETS.items()}
 
 SENSE_FIELDS = ("goal_m", "tilt_limit_rad", "fall_ratio", "roll_bins", "roll_max_rad",
                 "pitch_bins", "pitch_max_rad", "rate_bins", "rate_max_rad_s", "height_bins",
-                "foot_x_bins", "foot_x_max_m", "foot_lift", "lift_threshold_m", "progress_bins")
+                "foot_x_bins", "foot_x_max_m", "foot_lift", "lift_threshold_m", "progress_bins",
+                "heading_bins", "heading_max_rad", "heading_limit_rad")
 PRIM_FIELDS = ("set", "ticks", "step_rad", "stride_m", "lift_m", "push_m")
 LEG_PRIMITIVE_NAMES = ("hold", "stand", "step_fl", "step_fr", "step_rl", "step_rr",
                        "step_fl_rr", "step_fr_rl")
 
-#: doubles of nl_quad_obs: roll, pitch, rates, accelerations, progress, targets
+#: doubles of nl_quad_obs: roll, pitch, rates, accelerations, progress, targets,
+#: heading
 N_SENSE = ffi.sizeof("nl_quad_obs") // 8
 
 
@@ -92,7 +94,7 @@ class Sensing:
 
     def sense(self, obs: np.ndarray) -> Tuple[Tuple[float, float], int]:
         """(x_basic, x_growth), key for an env observation (float64; its
-        first 21 values are the nl_quad_obs struct)."""
+        first N_SENSE (22) values are the nl_quad_obs struct)."""
         self._obs_buf[:] = memoryview(obs[:N_SENSE]).cast("B")
         st = self._sense(self._r, self.c, self._obs, self._x, self._key)
         if st != 0:

@@ -126,7 +126,10 @@ class QuadrupedBody:
         r = self.robot
         p.resetSimulation()
         p.setGravity(0, 0, -GRAVITY)
-        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0)
+        # deterministicOverlappingPairs: the contact pairs in a fixed order,
+        # whatever order _drop_contacts re-adds them in.
+        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0,
+                                    deterministicOverlappingPairs=1)
         plane = p.createCollisionShape(p.GEOM_PLANE)
         self._plane = p.createMultiBody(0, plane)
         p.changeDynamics(self._plane, -1, lateralFriction=1.0)
@@ -190,6 +193,7 @@ class QuadrupedBody:
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         self._p.restoreState(self._state)
+        self._drop_contacts()
         for j in range(12):
             self._cmd[j] = self._rest[j]
         self._command_servos((1 << 12) - 1)
@@ -200,6 +204,16 @@ class QuadrupedBody:
         lib.sim_imu_reset(self._simu, lin)
         self._pos, self._m = pos, self._c_matrix(orn)
         self._origin = self._start_pos
+
+    def _drop_contacts(self) -> None:
+        """Forget the feet's contacts with the floor (re-found at the next
+        step): restoreState keeps Bullet's contact points, whose friction
+        anchors (urdf.py) would make an episode depend on the one before
+        it; the toggle of the collision filter removes them."""
+        p, b, plane = self._p, self._body, self._plane
+        for j in range(-1, 12):
+            p.setCollisionFilterPair(b, plane, j, -1, 0)
+            p.setCollisionFilterPair(b, plane, j, -1, 1)
 
     def tick(self, counts) -> None:
         """One control tick with the PCA9685's channel counts (a cffi

@@ -15,14 +15,16 @@ action             ``Box(12)`` float32: the joint targets (rad, project joint
                    limits, then sent on the PCA9685's 4096-step grid through
                    the servo calibration (0.0077 rad steps).  One ``step``
                    holds them for ``action_ticks`` control ticks of 20 ms.
-observation        ``Box(22)`` float64, :data:`OBS_FIELDS`: what the
+observation        ``Box(23)`` float64, :data:`OBS_FIELDS`: what the
                    controller senses after the step's last tick: roll,
                    pitch (Mahony filter on MPU counts, start-up gyro bias
                    removed), body rates and accelerations (specific force,
-                   as the accelerometer measures it), forward progress
-                   (start range minus range now), the 12 commanded targets,
-                   and the range reading (m, whole mm).  The first 21 values
-                   are the C struct ``nl_quad_obs`` (shared/nl_quad.h).
+                   as the accelerometer measures it), progress along the
+                   start heading (from the range and the heading), the 12
+                   commanded targets, the heading error (the filter's yaw
+                   since the episode start, rad, + = turned left) and the
+                   range reading (m, whole mm).  The first 22 values are
+                   the C struct ``nl_quad_obs`` (shared/nl_quad.h).
 reward             the paper's Q-learning reward: -0.1 per action, +100 per m
                    of progress, -200 for a fall (nl_quad_ql_reward); needs
                    learning ignores it.
@@ -60,13 +62,14 @@ from needsbot.core.task import N_SENSE, PrimitiveSet, Sensing
 from needsbot.sim.quadruped.body import QuadrupedBody
 
 OBS_FIELDS = ("roll", "pitch", "rate_x", "rate_y", "rate_z", "acc_x", "acc_y", "acc_z",
-              "progress") + tuple(f"target_{j}" for j in range(12)) + ("range",)
+              "progress") + tuple(f"target_{j}" for j in range(12)) + ("heading", "range")
 OBS_ROLL, OBS_PITCH = 0, 1
 OBS_RATE = slice(2, 5)
 OBS_ACC = slice(5, 8)
 OBS_PROGRESS = 8
 OBS_TARGETS = slice(9, 21)
-OBS_RANGE = 21
+OBS_HEADING = 21
+OBS_RANGE = 22
 assert N_SENSE == OBS_RANGE, "nl_quad_obs no longer matches OBS_FIELDS"
 
 
@@ -168,6 +171,7 @@ class QuadrupedEnv(gym.Env):
         hi[OBS_ROLL] = hi[OBS_PITCH] = math.pi
         lo[OBS_TARGETS] = self._lower
         hi[OBS_TARGETS] = self._upper
+        lo[OBS_HEADING], hi[OBS_HEADING] = -math.pi, math.pi
         lo[OBS_RANGE], hi[OBS_RANGE] = 0.0, r.range_max_m
         self.observation_space = spaces.Box(lo, hi, dtype=np.float64)
         self._obs = np.zeros(len(OBS_FIELDS))

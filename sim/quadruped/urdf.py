@@ -80,7 +80,14 @@ def urdf_text(robot: Robot) -> str:
                            material="leg"),
                 '  </link>\n',
                 f'  <link name="{leg}_lower_link">\n',
-                '    <contact><lateral_friction value="%.6g"/></contact>\n' % r.foot_friction,
+                # friction_anchor: the rubber pad grips where it touched
+                # down.  Without it Bullet's point contacts let the standing
+                # robot creep round its vertical axis at 0.016 rad/s
+                # (measured over the start-up), which the start-up gyro
+                # bias then took for the sensor's bias and the heading
+                # drifted by (0.0005 rad/s with it).
+                '    <contact><lateral_friction value="%.6g"/><friction_anchor/></contact>\n'
+                % r.foot_friction,
                 _inertial(r.lower_mass_kg, (0, 0, -lo / 2), _cyl_inertia(r.lower_mass_kg, rad, lo)),
                 _geom_pair(f'<cylinder radius="{0.75 * rad:.6g}" length="{lo:.6g}"/>',
                            (0, 0, -lo / 2), material="leg"),

@@ -269,7 +269,7 @@ def trainer_episode(policy: Path, max_actions: int = 300):
     """The trainer's own episode loop (needsbot.trainer.quadruped.run_episode,
     the settings of policy.ini, env seed 0, no noise), recording at every
     decision: the primitive, the state key, what the controller sensed
-    (roll, pitch, rates, progress) and the joint targets the counts it then
+    (roll, pitch, rates, progress, heading) and the joint targets the counts it then
     wrote stand for (what the servos are sent, before their dead band)."""
     from needsbot.trainer.evaluate import load_agent
     from needsbot.trainer.quadruped import Task, default_settings, run_episode
@@ -283,6 +283,9 @@ def trainer_episode(policy: Path, max_actions: int = 300):
                          imu_noise=0.0, seed=0,
                          servo_calibration=tr.get("servo_calibration", "default"))
     s["ticks"] = prims.ticks
+    for k, v in sensing.settings().items():   # the policy's sensing, not the
+        if k in s:                            # trainer's defaults of today
+            s[k] = v
     task = Task(s, agent)
     ctl, body = task.env.controller, task.env.body
     c = ctl.c
@@ -290,7 +293,7 @@ def trainer_episode(policy: Path, max_actions: int = 300):
     decide = ctl.decide
 
     def recording_decide():
-        obs = (c.obs.roll, c.obs.pitch, *c.obs.rate, c.obs.progress_m)
+        obs = (c.obs.roll, c.obs.pitch, *c.obs.rate, c.obs.progress_m, c.obs.heading)
         prim = decide()
         rec["prims"].append(int(prim))
         rec["keys"].append(int(c.key))
@@ -420,7 +423,7 @@ def test_golden_trace_same_decisions(firmware, trained, tmp_path):
     assert n >= 50
     replay = tmp_path / "obs.csv"
     with open(replay, "w") as f:
-        f.write("roll,pitch,rate_x,rate_y,rate_z,progress_m\n")
+        f.write("roll,pitch,rate_x,rate_y,rate_z,progress_m,heading\n")
         for o in rec["obs"]:         # what the controller sensed at each decision
             f.write(",".join(repr(float(v)) for v in o) + "\n")
     cfg = write_config(tmp_path / "replay.ini", trained, settings,

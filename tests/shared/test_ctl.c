@@ -430,21 +430,161 @@ static void test_sense_given(void **state)
     (void)state;
     setup_rig(r);
     r->cfg.rest_hold_s = r->cfg.bias_s = 0.0;
+    r->sense.heading_bins = 3;
     assert_int_equal(init(r, NULL), NL_CTL_OK);
-    assert_int_equal(nl_ctl_sense_given(&r->ctl, 0.2, 0.1, rate, 0.4), NL_CTL_EINVAL);
+    assert_int_equal(nl_ctl_sense_given(&r->ctl, 0.2, 0.1, rate, 0.25, 0.4),
+                     NL_CTL_EINVAL);
     level(&r->raw, 0, 0, 0);
     start_up(r);
-    assert_int_equal(nl_ctl_sense_given(&r->ctl, 0.2, 0.1, rate, 0.4), NL_CTL_DUE);
+    assert_int_equal(nl_ctl_sense_given(&r->ctl, 0.2, 0.1, rate, 0.25, 0.4),
+                     NL_CTL_DUE);
     memset(&o, 0, sizeof o);
     o.roll = 0.2;
     o.pitch = 0.1;
     memcpy(o.rate, rate, sizeof rate);
     o.progress_m = 0.4;
+    o.heading = 0.25;
     memcpy(o.targets, r->robot.rest_rad, sizeof o.targets);
     nl_quad_sense(&r->robot, &r->sense, &o, x, &key);
     assert_int_equal(r->ctl.key, key);
     assert_near(r->ctl.x[0], x[0], 0.0);
     assert_near(r->ctl.x[1], x[1], 0.0);
+    assert_near(r->ctl.obs.heading, 0.25, 0.0);
+    /* the heading's bin is in the key: another heading, another key */
+    o.heading = 0.0;
+    nl_quad_sense(&r->robot, &r->sense, &o, x, &key);
+    assert_true(r->ctl.key != key);
+}
+
+/* 655 gyro counts at 500 dps (65.5 LSB per deg/s): 10 deg/s. */
+#define TEN_DPS_COUNTS 655
+#define TEN_DPS (10.0 * PI / 180.0)
+
+/* Running ticks of a level body turning at gz counts about z. */
+static void turn(rig *r, int16_t gz, int ticks)
+{
+    int i;
+    level(&r->raw, 0, 0, gz);
+    for (i = 0; i < ticks; i++)
+        assert_true(nl_ctl_sense(&r->ctl, &r->raw) >= NL_CTL_HOLD);
+}
+
+static void test_heading_integrates_the_z_rate(void **state)
+{
+    rig *r = &R;
+    double prev, h;
+    int i, wrapped = 0;
+    (void)state;
+    setup_rig(r);
+    assert_int_equal(init(r, NULL), NL_CTL_OK);
+    level(&r->raw, 0, 0, 0);
+    start_up(r);
+    assert_near(r->ctl.heading, 0.0, 0.0);
+    /* the first running tick starts the filter (no integration), each of
+     * the next 50 integrates 10 deg/s over 0.02 s: 0.1745 rad, to the
+     * first-order quaternion step's (w dt)^2 ~ 1e-5 per tick */
+    turn(r, TEN_DPS_COUNTS, 51);
+    assert_near(r->ctl.heading, 50 * 0.02 * TEN_DPS, 1e-6);
+    assert_near(r->ctl.obs.heading, r->ctl.heading, 0.0);
+    /* turning right: negative */
+    turn(r, -2 * TEN_DPS_COUNTS, 50);
+    assert_near(r->ctl.heading, -50 * 0.02 * TEN_DPS, 1e-5);
+    /* 100 deg/s for 4 s = 400 deg: the heading stays within -pi..pi and
+     * steps by 2 pi only where it wraps */
+    prev = r->ctl.heading;
+    for (i = 0; i < 200; i++) {
+        turn(r, 10 * TEN_DPS_COUNTS, 1);
+        h = r->ctl.heading;
+        assert_true(h >= -PI && h <= PI);
+        if (h < prev) {
+            wrapped++;
+            assert_near(h + 2.0 * PI - prev, 0.02 * 10 * TEN_DPS, 1e-4);
+        } else {
+            assert_near(h - prev, 0.02 * 10 * TEN_DPS, 1e-4);
+        }
+        prev = h;
+    }
+    assert_int_equal(wrapped, 1);
+    /* the next episode's start heading is the yaw now */
+    assert_int_equal(nl_ctl_end_episode(&r->ctl, 0), NL_CTL_OK);
+    assert_true(nl_ctl_begin_episode(&r->ctl) >= NL_CTL_HOLD);
+    assert_near(r->ctl.heading, 0.0, 0.0);
+    assert_near(r->ctl.yaw_start, r->ctl.att.yaw, 0.0);
+    turn(r, TEN_DPS_COUNTS, 50);
+    assert_near(r->ctl.heading, 50 * 0.02 * TEN_DPS, 1e-4);
+}
+
+static void test_heading_bias_corrected(void **state)
+{
+    rig *r = &R;
+    (void)state;
+    /* a gyro z offset of 50 counts (0.76 deg/s) from the start-up on: the
+     * start-up bias removes it, the heading does not drift */
+    setup_rig(r);
+    assert_int_equal(init(r, NULL), NL_CTL_OK);
+    level(&r->raw, 0, 0, 50);
+    start_up(r);
+    assert_int_equal(r->ctl.bias_status, NL_IMU_OK);
+    turn(r, 50, 500);
+    assert_near(r->ctl.heading, 0.0, 1e-12);
+    /* without the start-up bias it drifts 0.76 deg/s * 10 s = 0.13 rad */
+    setup_rig(r);
+    r->cfg.bias_s = 0.0;
+    assert_int_equal(init(r, NULL), NL_CTL_OK);
+    level(&r->raw, 0, 0, 50);
+    start_up(r);
+    turn(r, 50, 501);
+    assert_near(r->ctl.heading, 500 * 0.02 * 50 / 65.5 * PI / 180.0, 1e-6);
+}
+
+static void test_progress_along_the_start_heading(void **state)
+{
+    rig *r = &R;
+    const double rx = R.robot.range_x_m;
+    double h, r_mm;
+    int k;
+    (void)state;
+    setup_rig(r);
+    assert_int_equal(init(r, NULL), NL_CTL_OK);
+    level(&r->raw, 0, 0, 0);
+    start_up(r);
+    r->raw.range = NL_CTL_RANGE_NEW;
+    r->raw.range_mm = 1500;
+    turn(r, 0, 1);
+    assert_near(r->ctl.progress_m, 0.0, 0.0);
+    /* turning on the spot by 0.349 rad (20 deg): the beam meets the wall
+     * square to the start heading at (1.5 + rx) / cos h - rx; the progress
+     * along the start heading stays 0 (the range alone says -0.1 m) */
+    r->raw.range = NL_CTL_RANGE_NONE;
+    turn(r, 2 * TEN_DPS_COUNTS, 100);
+    h = r->ctl.heading;
+    assert_near(h, 100 * 0.02 * 2 * TEN_DPS, 1e-4);
+    r_mm = floor(1000.0 * ((1.5 + rx) / cos(h) - rx) + 0.5);
+    r->raw.range = NL_CTL_RANGE_NEW;
+    r->raw.range_mm = (uint32_t)r_mm;
+    turn(r, 0, 1);
+    assert_near(r->ctl.progress_m, 0.0, 0.5e-3 + 1e-12);
+    assert_near(r->ctl.progress_m,
+                (1500.0 - r_mm) / 1000.0 + (r_mm / 1000.0 + rx) * (1.0 - cos(h)),
+                1e-15);
+    /* the estimate counts the ticks along the start heading: sum cos h */
+    setup_rig(r);
+    r->cfg.progress = NL_CTL_PROGRESS_ESTIMATE;
+    r->cfg.estimate_mps = 0.1;
+    assert_int_equal(init(r, NULL), NL_CTL_OK);
+    level(&r->raw, 0, 0, 0);
+    start_up(r);
+    turn(r, 0, 11);                  /* 10 ticks straight ahead */
+    assert_near(r->ctl.progress_m, 0.1 * 10 * 0.02, 0.0);
+    for (k = 0; k < 50; k++) {
+        double before = r->ctl.progress_m;
+        turn(r, 9 * TEN_DPS_COUNTS, 1);
+        assert_near(r->ctl.progress_m - before, 0.1 * 0.02 * cos(r->ctl.heading),
+                    1e-15);
+    }
+    /* after 50 ticks at 90 deg/s the robot faces sideways (90 deg): an
+     * estimate tick adds (almost) nothing */
+    assert_near(r->ctl.heading, PI / 2, 1e-3);
 }
 
 int test_ctl_group(void)
@@ -459,6 +599,9 @@ int test_ctl_group(void)
         cmocka_unit_test(test_episode_limits),
         cmocka_unit_test(test_decide_is_nl_act),
         cmocka_unit_test(test_sense_given),
+        cmocka_unit_test(test_heading_integrates_the_z_rate),
+        cmocka_unit_test(test_heading_bias_corrected),
+        cmocka_unit_test(test_progress_along_the_start_heading),
     };
     return cmocka_run_group_tests_name("nl_ctl", tests, NULL, NULL);
 }

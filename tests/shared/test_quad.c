@@ -226,6 +226,96 @@ static void test_sense_key(void **state)
     assert_int_equal(nl_quad_key_count(&c), 0);
 }
 
+/* The heading error's bin in the key, as a digit of the key's top radix. */
+static uint64_t heading_bin(const nl_quad_robot *r, nl_quad_sense_cfg *c,
+                            nl_quad_obs *o, double heading)
+{
+    uint64_t key, base;
+    uint32_t n = c->heading_bins;
+    c->heading_bins = 1;
+    base = nl_quad_key_count(c);
+    c->heading_bins = n;
+    o->heading = heading;
+    assert_int_equal(nl_quad_sense(r, c, o, NULL, &key), NL_QUAD_OK);
+    return key / base;
+}
+
+static void test_sense_heading(void **state)
+{
+    nl_quad_robot r;
+    nl_quad_sense_cfg c;
+    nl_quad_obs o;
+    uint64_t k0, k1;
+    double x[2];
+    (void)state;
+    test_load_robot(&r);
+    nl_quad_sense_default(&c, NL_QUAD_SET_LEG);
+    memset(&o, 0, sizeof o);
+    memcpy(o.targets, r.rest_rad, sizeof o.targets);
+    /* off by default: the key and x of the sensing before the heading */
+    assert_int_equal(c.heading_bins, 1);
+    assert_double_equal(c.heading_limit_rad, 0.0, 0.0);
+    assert_int_equal(nl_quad_key_count(&c), 9u * 4096u);
+    nl_quad_sense(&r, &c, &o, x, &k0);
+    o.heading = 2.5;
+    nl_quad_sense(&r, &c, &o, x, &k1);
+    assert_true(k0 == k1);
+    assert_double_equal(x[0], 1.0, 1e-12);
+    /* 3 bins over +-0.3: right below -0.1, straight within +-0.1, left
+     * above 0.1, the end bins beyond +-0.3 (and NaN in bin 0) */
+    c.heading_bins = 3;
+    assert_int_equal(nl_quad_key_count(&c), 3u * 9u * 4096u);
+    assert_int_equal(heading_bin(&r, &c, &o, -3.0), 0);
+    assert_int_equal(heading_bin(&r, &c, &o, -0.1 - 1e-9), 0);
+    assert_int_equal(heading_bin(&r, &c, &o, -0.1 + 1e-9), 1);
+    assert_int_equal(heading_bin(&r, &c, &o, 0.0), 1);
+    assert_int_equal(heading_bin(&r, &c, &o, 0.1 - 1e-9), 1);
+    assert_int_equal(heading_bin(&r, &c, &o, 0.1 + 1e-9), 2);
+    assert_int_equal(heading_bin(&r, &c, &o, 3.0), 2);
+    assert_int_equal(heading_bin(&r, &c, &o, NAN), 0);
+    /* the lower digits are the old key's */
+    o.heading = 0.0;
+    nl_quad_sense(&r, &c, &o, NULL, &k1);
+    assert_true(k1 == k0 + 1u * 9u * 4096u);
+    /* the need: x_basic falls linearly to 0 at heading_limit_rad */
+    c.heading_limit_rad = 0.5;
+    o.heading = 0.0;
+    nl_quad_sense(&r, &c, &o, x, NULL);
+    assert_double_equal(x[0], 1.0, 1e-12);
+    o.heading = -0.25;
+    nl_quad_sense(&r, &c, &o, x, NULL);
+    assert_double_equal(x[0], 0.5, 1e-12);
+    o.heading = 0.5;
+    nl_quad_sense(&r, &c, &o, x, NULL);
+    assert_double_equal(x[0], 0.0, 0.0);
+    o.heading = -3.0;
+    nl_quad_sense(&r, &c, &o, x, NULL);
+    assert_double_equal(x[0], 0.0, 0.0);
+    /* with the tilt term: the product */
+    o.heading = 0.25;
+    o.roll = 0.5 * c.tilt_limit_rad;
+    nl_quad_sense(&r, &c, &o, x, NULL);
+    assert_double_equal(x[0], 0.25, 1e-9);
+    /* bad settings */
+    c.heading_limit_rad = -0.1;
+    assert_int_equal(nl_quad_key_count(&c), 0);
+    c.heading_limit_rad = 0.0;
+    c.heading_max_rad = 0.0;
+    assert_int_equal(nl_quad_key_count(&c), 0);
+    c.heading_max_rad = 0.3;
+    c.heading_bins = 0;
+    assert_int_equal(nl_quad_key_count(&c), 0);
+    /* the policy.ini keys */
+    assert_int_equal(nl_quad_task_set(&c, NULL, "sense", "heading_bins", "5"), NL_QUAD_OK);
+    assert_int_equal(c.heading_bins, 5);
+    assert_int_equal(nl_quad_task_set(&c, NULL, "sense", "heading_max_rad", "0.2"),
+                     NL_QUAD_OK);
+    assert_double_equal(c.heading_max_rad, 0.2, 0.0);
+    assert_int_equal(nl_quad_task_set(&c, NULL, "sense", "heading_limit_rad", "0.4"),
+                     NL_QUAD_OK);
+    assert_double_equal(c.heading_limit_rad, 0.4, 0.0);
+}
+
 static void test_paper_set(void **state)
 {
     nl_quad_robot r;
@@ -346,6 +436,7 @@ int test_quad_group(void)
         cmocka_unit_test(test_foot_sides_and_height),
         cmocka_unit_test(test_sense_x),
         cmocka_unit_test(test_sense_key),
+        cmocka_unit_test(test_sense_heading),
         cmocka_unit_test(test_paper_set),
         cmocka_unit_test(test_leg_set),
         cmocka_unit_test(test_task_keys),

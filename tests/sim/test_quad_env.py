@@ -269,3 +269,38 @@ def test_bad_servo_calibration_named(tmp_path):
                    .replace("min_us = 600\n", "", 1))
     with pytest.raises(ValueError, match=r"\[servo.fl_abd\] min_us: key missing"):
         QuadrupedEnv(servo_calibration=str(bad))
+
+
+def test_heading_follows_the_true_yaw():
+    """The controller's heading (the Mahony filter's yaw since the episode
+    start, from the simulated MPU's counts) tracks the body's true yaw
+    while a leg-primitive trot turns it, and the standing robot does not
+    creep round (which the start-up gyro bias would take for the sensor's
+    bias: before the feet's friction anchors and the tick-mean gyro the
+    heading was 0.19 rad off after 7 s)."""
+    from needsbot.sim.quadruped.env import OBS_HEADING
+    env = QuadrupedEnv(action_ticks=4)   # the leg set's 80 ms primitives
+    obs, info = env.reset(seed=0)
+    c = env.controller.c
+    assert max(abs(v) for v in c.startup_bias) < 1e-3
+    p, b = env.body.bullet, env.body.body_id
+
+    def yaw():
+        return p.getEulerFromQuaternion(p.getBasePositionAndOrientation(b)[1])[2]
+
+    yaw0 = yaw()
+    turned = err = 0.0
+    prims = env.primitives
+    for k in range(60):
+        for prim in (6, 7):   # the diagonal pairs in turn: a trot
+            obs, _, term, trunc, info = env.step(prims.apply(prim, env.targets))
+            true = yaw() - yaw0
+            turned = max(turned, abs(true))
+            err = max(err, abs(obs[OBS_HEADING] - true))
+            if term or trunc:
+                break
+        if term or trunc:
+            break
+    env.close()
+    assert turned > 0.05, "the trot did not turn: the test would show nothing"
+    assert err < 0.02, f"heading off the true yaw by {err:.3f} rad"
