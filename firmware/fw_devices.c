@@ -43,6 +43,38 @@ static void imu_problem(fw_devices *d, const nl_imu_cfg *imu_cfg,
     }
 }
 
+/* The MPU-9250's AK8963, if there is one: the heading then uses it. */
+static void open_mag(fw_devices *d, const nl_imu_cfg *imu_cfg)
+{
+    int rc;
+    d->have_mag = 0;
+    if (d->imu.type != NL_IMU_TYPE_MPU9250) {
+        fw_log(FW_LOG_INFO, "heading: gyro only (an %s has no magnetometer)",
+               nl_imu_type_name(d->imu.type));
+        return;
+    }
+    if (!(imu_cfg->mag_gain > 0.0)) {
+        fw_log(FW_LOG_INFO, "heading: gyro only ([imu] mag_gain = 0)");
+        return;
+    }
+    rc = ak8963_init(&d->mag, &d->bus.bus, d->imu.addr);
+    if (rc < 0) {
+        fw_log(FW_LOG_WARN, "heading: gyro only: no AK8963 magnetometer at "
+               "0x%02x behind the MPU-9250's bypass (%s%s)", NL_AK8963_ADDRESS,
+               rc == -ENODEV ? "WIA is not 0x48: " : "", strerror(-rc));
+        return;
+    }
+    d->have_mag = 1;
+    fw_log(FW_LOG_INFO, "heading: gyro + AK8963 magnetometer (ASA %u %u %u, "
+           "mag_gain %.3g /s, offsets %.1f %.1f %.1f uT%s)", d->mag.asa[0],
+           d->mag.asa[1], d->mag.asa[2], imu_cfg->mag_gain,
+           imu_cfg->mag_offset[0], imu_cfg->mag_offset[1],
+           imu_cfg->mag_offset[2],
+           imu_cfg->mag_offset[0] == 0.0 && imu_cfg->mag_offset[1] == 0.0 &&
+           imu_cfg->mag_offset[2] == 0.0 ? "; not calibrated: run needsbot "
+           "mag-cal" : "");
+}
+
 int fw_devices_open(fw_devices *d, const fw_config *cfg,
                     const nl_imu_cfg *imu_cfg, double control_hz,
                     i2c_emu *emu, char *err, size_t errlen)
@@ -75,6 +107,7 @@ int fw_devices_open(fw_devices *d, const fw_config *cfg,
            "+-%u dps, DLPF %u Hz", nl_imu_type_name(d->imu.type),
            d->imu.who_am_i, d->imu.addr, imu_cfg->accel_range_g,
            imu_cfg->gyro_range_dps, imu_cfg->dlpf_hz);
+    open_mag(d, imu_cfg);
     if (!cfg->range_sensor)
         return 0;
     rc = vl53l0x_probe(&d->range, &d->bus.bus, cfg->range_address);
@@ -170,5 +203,21 @@ void fw_devices_poll_range(fw_devices *d, nl_ctl_raw *raw)
                "now on", strerror(-rc));
         d->have_range = 0;
         raw->range = NL_CTL_RANGE_LOST;
+    }
+}
+
+void fw_devices_poll_mag(fw_devices *d, nl_ctl_raw *raw)
+{
+    int rc;
+    raw->mag_state = NL_CTL_MAG_NONE;
+    if (!d->have_mag)
+        return;
+    rc = ak8963_read(&d->mag, raw->mag);
+    if (rc > 0) {
+        raw->mag_state = NL_CTL_MAG_NEW;
+    } else if (rc < 0) {
+        fw_log(FW_LOG_WARN, "magnetometer: %s; heading from the gyro only "
+               "from now on", strerror(-rc));
+        d->have_mag = 0;
     }
 }

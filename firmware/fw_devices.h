@@ -8,6 +8,9 @@
  *             channel off until the loop writes pulse counts
  *   MPU-6050 / 6500 / 9250   the IMU: reset, woken, its ranges set
  *             (mpu_init); a burst of its six sample registers every tick
+ *   AK8963    the MPU-9250's magnetometer, optional: looked for behind
+ *             the MPU's bypass when WHO_AM_I says MPU-9250; read every
+ *             tick; absent or failing: the heading is the gyro's (logged)
  *   VL53L0X   optional ([bus] range_sensor): single shots, polled every
  *             tick; it is not retried and its failure is no stop: the
  *             progress falls back to the estimate (nl_ctl.h)
@@ -20,6 +23,7 @@
 
 #include "fw_bus.h"
 #include "fw_config.h"
+#include "ak8963.h"
 #include "mpu.h"
 #include "nl_ctl.h"
 #include "pca9685.h"
@@ -31,6 +35,8 @@ typedef struct fw_devices {
     mpu imu;
     vl53l0x range;
     int have_range;           /* the range sensor answers and is polled */
+    ak8963 mag;               /* the MPU-9250's magnetometer */
+    int have_mag;             /* it answered at the bring-up and is read */
     unsigned retries;         /* [loop] i2c_retries */
 } fw_devices;
 
@@ -45,6 +51,11 @@ typedef struct fw_devices {
 int fw_devices_open(fw_devices *d, const fw_config *cfg,
                     const nl_imu_cfg *imu_cfg, double control_hz,
                     i2c_emu *emu, char *err, size_t errlen);
+
+/* The magnetometer's latest sample into raw (mag_state NL_CTL_MAG_NEW
+ * and mag, or NL_CTL_MAG_NONE: no new sample, no magnetometer).  A failed
+ * read is no stop: a warning, and the heading is the gyro's from then on. */
+void fw_devices_poll_mag(fw_devices *d, nl_ctl_raw *raw);
 
 /* Close the bus (the chips keep their last state: the loop turns the PWM
  * off before). */

@@ -266,6 +266,7 @@ static int tick_run(fw_runtime *rt)
         if ((stop = read_imu(rt, why, sizeof why)) != FW_STOP_NONE)
             return safe_stop(rt, stop, why);
         fw_devices_poll_range(&rt->dev, &st->raw);
+        fw_devices_poll_mag(&rt->dev, &st->raw);
         sensed = nl_ctl_sense(c, &st->raw);
     }
     /* 2. safety */

@@ -63,8 +63,9 @@ static int load_files(fw_settings *cfg, const i2c_emu *emu, char *err,
 /* The controller with the runtime's settings, the IMU's sensitivities
  * and calibration, the loaded robot, calibration, task and agent. */
 static int init_controller(nl_ctl *ctl, const fw_settings *cfg,
-                           const mpu *imu, nl_agent *agent)
+                           const fw_devices *dev, nl_agent *agent)
 {
+    const mpu *imu = &dev->imu;
     const fw_config *ini = &cfg->ini;
     nl_ctl_cfg c;
     nl_ctl_cfg_default(&c);
@@ -83,6 +84,11 @@ static int init_controller(nl_ctl *ctl, const fw_settings *cfg,
     c.progress = ini->growth_source == FW_GROWTH_RANGE ?
                  NL_CTL_PROGRESS_RANGE : NL_CTL_PROGRESS_ESTIMATE;
     c.estimate_mps = ini->growth_estimate_mps;
+    if (dev->have_mag) {
+        c.mag_gain = cfg->imu.mag_gain;
+        memcpy(c.mag_scale, dev->mag.scale, sizeof c.mag_scale);
+        memcpy(c.mag_offset, cfg->imu.mag_offset, sizeof c.mag_offset);
+    }
     return nl_ctl_init(ctl, &c, &cfg->robot, &cfg->cal, &cfg->sense,
                        &cfg->prims, agent);
 }
@@ -114,7 +120,7 @@ int fw_open(fw_runtime *rt, const fw_config *cfg, int clock_mode,
     }
     if ((rc = fw_csvlog_open(&rt->csv, s->ini.log_csv, err, errlen)) < 0)
         return rc;
-    rc = init_controller(&st->ctl, s, &rt->dev.imu, rt->agent.agent);
+    rc = init_controller(&st->ctl, s, &rt->dev, rt->agent.agent);
     if (rc < 0) {
         snprintf(err, errlen, "%s: %s", s->ini.calibration,
                  nl_ctl_strerror(rc));

@@ -39,6 +39,8 @@ void nl_ctl_cfg_default(nl_ctl_cfg *c)
     c->progress = NL_CTL_PROGRESS_RANGE;
     /* The paper's measured needs-learning gait speed (section 4.1). */
     c->estimate_mps = 0.058;
+    for (i = 0; i < 3; i++)
+        c->mag_scale[i] = NL_AK8963_UT_PER_LSB;
 }
 
 static int cfg_ok(const nl_ctl_cfg *c)
@@ -51,11 +53,13 @@ static int cfg_ok(const nl_ctl_cfg *c)
         !(c->accel_lsb_per_g > 0.0) || !(c->gyro_lsb_per_dps > 0.0) ||
         !(c->osc_hz > 0.0) || !isfinite(c->osc_hz) ||
         c->progress > NL_CTL_PROGRESS_ESTIMATE ||
-        !isfinite(c->estimate_mps) || !isfinite(c->success_distance_m))
+        !isfinite(c->estimate_mps) || !isfinite(c->success_distance_m) ||
+        !(c->mag_gain >= 0.0) || !isfinite(c->mag_gain))
         return 0;
     for (i = 0; i < 3; i++)
         if (!isfinite(c->gyro_bias[i]) || !isfinite(c->accel_offset[i]) ||
-            !isfinite(c->accel_scale[i]))
+            !isfinite(c->accel_scale[i]) || !isfinite(c->mag_scale[i]) ||
+            !isfinite(c->mag_offset[i]))
             return 0;
     return 1;
 }
@@ -126,6 +130,7 @@ int nl_ctl_start(nl_ctl *c)
     memset(c->startup_bias, 0, sizeof c->startup_bias);
     nl_imu_bias_reset(&c->bias);
     nl_attitude_init(&c->att, c->cfg.attitude_kp, 0.0);
+    nl_heading_init(&c->hd);
     c->phase = NL_CTL_STARTING;
     c->ticks = 0;
     c->in_episode = 0;
@@ -159,7 +164,8 @@ static void begin(nl_ctl *c, uint64_t tick)
     c->episode_tick = tick;
     c->range_start_mm = c->range_mm;
     c->progress_m = 0.0;
-    c->yaw_start = c->att.yaw;
+    c->yaw_start = c->yaw;
+    c->yaw_start_pending = c->cfg.mag_gain > 0.0 && !c->hd.started;
     c->heading = 0.0;
     c->cos_sum = 0.0;
 }
@@ -184,6 +190,8 @@ static int startup_tick(nl_ctl *c, const nl_ctl_raw *raw)
                 c->startup_bias[i] = mean[i];
     }
     nl_attitude_init(&c->att, c->cfg.attitude_kp, 0.0);
+    nl_heading_init(&c->hd);
+    c->yaw = 0.0;
     c->phase = NL_CTL_RUNNING;
     c->range_valid = 0;
     begin(c, c->ticks);
@@ -203,24 +211,32 @@ static void take_range(nl_ctl *c, const nl_ctl_raw *raw)
     }
 }
 
-/* pi and 2 pi to double precision (M_PI is not C99). */
-#define CTL_PI 3.14159265358979323846
-#define CTL_TWO_PI 6.28318530717958647692
-
-/* The heading error of this tick: the filter's yaw (atan2: -pi..pi) minus
- * the start heading, wrapped once into -pi..pi (the difference of two
- * angles of -pi..pi lies in -2 pi..2 pi).  A tick after the episode's start
- * tick adds cos h to the estimate's sum. */
-static void update_heading(nl_ctl *c)
+/* The heading error of this tick: the yaw (-pi..pi) minus the start
+ * heading, wrapped once into -pi..pi (the difference of two angles of
+ * -pi..pi lies in -2 pi..2 pi).  A tick after the episode's start tick
+ * adds cos h to the estimate's sum. */
+static void update_heading(nl_ctl *c, const nl_ctl_raw *raw)
 {
-    double h = c->att.yaw - c->yaw_start;
-    if (h > CTL_PI)
-        h -= CTL_TWO_PI;
-    else if (h < -CTL_PI)
-        h += CTL_TWO_PI;
-    c->heading = h;
+    if (c->cfg.mag_gain > 0.0) {
+        int have = raw->mag_state == NL_CTL_MAG_NEW;
+        if (have) {
+            nl_imu_mag_from_counts(raw->mag, c->cfg.mag_scale,
+                                   c->cfg.mag_offset, c->mag);
+            c->mag_yaw = nl_imu_mag_heading(c->mag, c->att.roll, c->att.pitch);
+        }
+        nl_heading_update(&c->hd, c->att.yaw, have, c->mag_yaw,
+                          c->cfg.mag_gain, c->dt);
+        c->yaw = c->hd.yaw;
+    } else {
+        c->yaw = c->att.yaw;
+    }
+    if (c->yaw_start_pending) {
+        c->yaw_start = c->yaw;
+        c->yaw_start_pending = 0;
+    }
+    c->heading = nl_heading_wrap(c->yaw - c->yaw_start);
     if (c->ticks - 1 > c->episode_tick)
-        c->cos_sum += cos(h);
+        c->cos_sum += cos(c->heading);
 }
 
 /* Progress along the start heading; see nl_ctl_sense. */
@@ -273,7 +289,7 @@ int nl_ctl_sense(nl_ctl *c, const nl_ctl_raw *raw)
     c->ticks++;
     decode(c, raw->imu);
     nl_attitude_update(&c->att, c->accel, c->gyro, c->dt);
-    update_heading(c);
+    update_heading(c, raw);
     take_range(c, raw);
     update_progress(c);
     sense_obs(c);

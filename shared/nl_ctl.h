@@ -106,11 +106,19 @@ typedef struct nl_ctl_cfg {
                                    no such end */
     uint32_t progress;          /* NL_CTL_PROGRESS_* */
     double estimate_mps;        /* forward speed the estimate assumes (m/s) */
+    double mag_gain;            /* imu.ini [imu] mag_gain (1/s) when the
+                                   firmware found an MPU-9250's AK8963; 0:
+                                   the heading is the gyro's alone (the
+                                   default, and the simulator's) */
+    double mag_scale[3];        /* uT per AK8963 count by its axes
+                                   (nl_imu_mag_scale of its ASA) */
+    double mag_offset[3];       /* imu.ini mag_offset: uT, body frame */
 } nl_ctl_cfg;
 
 /* Defaults: 50 Hz, rest 0.5 s, bias 1.0 s, NL_ATTITUDE_KP, 4 g / 500 dps,
  * an uncalibrated IMU (zero offsets, unit scales), 25 MHz, no episode
- * limits, progress from the range, estimate 0.058 m/s (the paper's gait).
+ * limits, progress from the range, estimate 0.058 m/s (the paper's gait),
+ * no magnetometer (mag_gain 0; scales NL_AK8963_UT_PER_LSB, offsets 0).
  * Nothing for NULL. */
 void nl_ctl_cfg_default(nl_ctl_cfg *c);
 
@@ -120,11 +128,18 @@ void nl_ctl_cfg_default(nl_ctl_cfg *c);
 #define NL_CTL_RANGE_LOST 2   /* the range sensor failed: progress from the
                                  estimate from now on (until nl_ctl_init) */
 
+/* The magnetometer this tick. */
+#define NL_CTL_MAG_NONE 0     /* no new reading (or no magnetometer) */
+#define NL_CTL_MAG_NEW 1      /* mag is a new AK8963 reading */
+
 typedef struct nl_ctl_raw {
     int16_t imu[6];           /* MPU-6050 sample registers: accel x y z,
                                  gyro x y z (signed 16-bit counts) */
     int32_t range;            /* NL_CTL_RANGE_* */
     uint32_t range_mm;        /* VL53L0X reading (mm) when range is NEW */
+    int32_t mag_state;        /* NL_CTL_MAG_* */
+    int16_t mag[3];           /* AK8963 HX HY HZ (its axes, 16-bit output)
+                                 when mag_state is NEW */
 } nl_ctl_raw;
 
 /* Phases. */
@@ -163,8 +178,17 @@ typedef struct nl_ctl {
     double gyro[3];                 /* rad/s, calibrated, biases removed */
 
     /* heading */
-    double yaw_start;               /* rad, the filter's yaw at the episode
-                                       start: the start heading */
+    nl_heading hd;                  /* gyro yaw + magnetometer (mag_gain > 0) */
+    double mag[3];                  /* the last magnetometer field, uT, body
+                                       frame, offsets removed */
+    double mag_yaw;                 /* its tilt-compensated heading (rad) */
+    double yaw;                     /* rad: the filter's yaw (mag_gain 0) or
+                                       the fused one */
+    int32_t yaw_start_pending;      /* the start heading is taken at the
+                                       next update (the fused yaw is not
+                                       started yet) */
+    double yaw_start;               /* rad, the yaw at the episode start:
+                                       the start heading */
     double heading;                 /* rad, -pi..pi: yaw now minus
                                        yaw_start (+ = turned left) */
     double cos_sum;                 /* sum of cos(heading) over the episode's
@@ -230,7 +254,9 @@ int nl_ctl_start(nl_ctl *c);
  * ticks (at least one) the bias is taken if the robot was still, the
  * filter restarts, an episode begins: returns NL_CTL_READY (else
  * NL_CTL_STARTUP).
- * RUNNING: the filter's update over dt, the heading h = yaw - yaw_start
+ * RUNNING: the filter's update over dt, the yaw (the filter's; with
+ * mag_gain > 0 nl_heading_update of it and of the tilt-compensated heading
+ * of a NEW magnetometer reading), the heading h = yaw - yaw_start
  * wrapped to -pi..pi, the progress along the start heading (range, once a
  * reading came in this run: the body centre's distance to the wall ahead
  * is (range + range_x_m) cos h for a wall square to the start heading, so

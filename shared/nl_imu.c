@@ -203,16 +203,25 @@ static const imu_key imu_keys[] = {
          "a number 0.5..1.5; beyond that the calibration failed: run "
          "needsbot imu --calibrate again"),
     {"calibration", "calibrated", CFG(calibrated), K_BOOL, NULL, 0, 0, "0 or 1"},
+    {"imu", "mag_gain", CFG(mag_gain), K_DOUBLE, NULL, 0.0, 10.0,
+     "a number of 1/s, 0..10 (0: heading from the gyro only)"},
+    /* The AK8963 measures +-4912 uT; a hard-iron offset near that leaves no
+     * range for the earth's 25..65 uT: beyond 1000 uT the robot's own
+     * field swamps the sensor (move it away from the motors' magnets). */
+    AXES("mag_offset", mag_offset, -1000.0, 1000.0,
+         "a number of uT, -1000..1000; beyond that the calibration failed: "
+         "run needsbot mag-cal again"),
 };
 #define N_IMU_KEYS (sizeof imu_keys / sizeof imu_keys[0])
 
 static const char *const section_keys[2][2] = {
     {"imu", "the keys of [imu] are type, bus, address, sample_rate_hz, "
-            "gyro_range_dps, accel_range_g, dlpf_hz"},
+            "gyro_range_dps, accel_range_g, dlpf_hz, mag_gain"},
     {"calibration", "the keys of [calibration] are gyro_bias_x, gyro_bias_y, "
                     "gyro_bias_z, accel_offset_x, accel_offset_y, "
                     "accel_offset_z, accel_scale_x, accel_scale_y, "
-                    "accel_scale_z, calibrated"}};
+                    "accel_scale_z, calibrated, mag_offset_x, mag_offset_y, "
+                    "mag_offset_z"}};
 
 int nl_imu_cfg_default(nl_imu_cfg *c)
 {
@@ -230,6 +239,7 @@ int nl_imu_cfg_default(nl_imu_cfg *c)
     for (i = 0; i < 3; i++)
         c->accel_scale[i] = 1.0;
     c->calibrated = 0;
+    c->mag_gain = 0.2;
     return NL_IMU_OK;
 }
 
@@ -541,4 +551,87 @@ void nl_attitude_update(nl_attitude *a, const double accel[3],
     n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
     q[0] /= n; q[1] /= n; q[2] /= n; q[3] /= n;
     euler(a);
+}
+
+/* ---- heading: the magnetometer ------------------------------------------ */
+
+#define HEADING_PI 3.14159265358979323846
+
+void nl_imu_mag_scale(const uint8_t asa[3], double scale[3])
+{
+    int i;
+    for (i = 0; i < 3; i++)
+        scale[i] = (((double)asa[i] - 128.0) * 0.5 / 128.0 + 1.0) *
+                   NL_AK8963_UT_PER_LSB;
+}
+
+void nl_imu_mag_from_counts(const int16_t counts[3], const double scale[3],
+                            const double offset[3], double mag[3])
+{
+    double h0 = counts[0] * scale[0], h1 = counts[1] * scale[1],
+           h2 = counts[2] * scale[2];
+    mag[0] = h1 - offset[0];
+    mag[1] = h0 - offset[1];
+    mag[2] = -h2 - offset[2];
+}
+
+static int16_t mag_count(double ut)
+{
+    double v = floor(ut / NL_AK8963_UT_PER_LSB + 0.5);
+    /* 32760: the AK8963's 16-bit output range (datasheet 8.3.5) */
+    if (v > 32760.0)
+        v = 32760.0;
+    if (v < -32760.0)
+        v = -32760.0;
+    return (int16_t)v;
+}
+
+void nl_imu_mag_to_counts(const double mag[3], int16_t counts[3])
+{
+    counts[0] = mag_count(mag[1]);
+    counts[1] = mag_count(mag[0]);
+    counts[2] = mag_count(-mag[2]);
+}
+
+double nl_imu_mag_heading(const double mag[3], double roll, double pitch)
+{
+    double cr = cos(roll), sr = sin(roll), cp = cos(pitch), sp = sin(pitch);
+    /* Rx(roll) then Ry(pitch): the field as a level body would see it */
+    double vy = mag[1] * cr - mag[2] * sr;
+    double vz = mag[1] * sr + mag[2] * cr;
+    double hx = mag[0] * cp + vz * sp;
+    if (hx == 0.0 && vy == 0.0)
+        return 0.0;
+    return atan2(-vy, hx);
+}
+
+double nl_heading_wrap(double a)
+{
+    if (a > HEADING_PI)
+        a -= 2.0 * HEADING_PI;
+    else if (a < -HEADING_PI)
+        a += 2.0 * HEADING_PI;
+    return a;
+}
+
+void nl_heading_init(nl_heading *h)
+{
+    memset(h, 0, sizeof *h);
+}
+
+void nl_heading_update(nl_heading *h, double att_yaw, int have_mag,
+                       double mag_yaw, double gain, double dt)
+{
+    double k = gain * dt;
+    if (!h->started) {
+        h->yaw = have_mag && gain > 0.0 ? mag_yaw : att_yaw;
+        h->last_att_yaw = att_yaw;
+        h->started = 1;
+        return;
+    }
+    h->yaw = nl_heading_wrap(h->yaw + nl_heading_wrap(att_yaw - h->last_att_yaw));
+    h->last_att_yaw = att_yaw;
+    if (have_mag && gain > 0.0)
+        h->yaw = nl_heading_wrap(h->yaw + (k < 1.0 ? k : 1.0) *
+                                 nl_heading_wrap(mag_yaw - h->yaw));
 }

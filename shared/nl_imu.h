@@ -151,6 +151,16 @@ typedef struct nl_imu_cfg {
                                  multiplied after the offset, 0.5..1.5 [1] */
     int calibrated;           /* [calibration] calibrated: 0 or 1 (also
                                  false/true, no/yes) [0] */
+    double mag_gain;          /* [imu] mag_gain: 1/s, 0..10, how fast the
+                                 MPU-9250's magnetometer pulls the heading
+                                 (nl_heading_update); 0 = gyro only [0.2:
+                                 a 5 s time constant, long against the
+                                 servos' current spikes, short against a
+                                 bias-corrected gyro's drift] */
+    double mag_offset[3];     /* [calibration] mag_offset_x, _y, _z: uT,
+                                 the hard-iron offsets in the body frame,
+                                 subtracted, -1000..1000 [0] (needsbot
+                                 mag-cal writes them) */
 } nl_imu_cfg;
 
 /* The defaults (in brackets above).  NL_IMU_OK or NL_IMU_EINVAL (NULL). */
@@ -242,6 +252,65 @@ void nl_attitude_init(nl_attitude *a, double kp, double ki);
  * the accelerometer's gravity direction (skipped if the accel is zero). */
 void nl_attitude_update(nl_attitude *a, const double accel[3],
                         const double gyro[3], double dt);
+
+/* ---- heading: the MPU-9250's magnetometer (AK8963) ----------------------- */
+
+/* The AK8963 sits behind the MPU-9250's I2C bypass (INT_PIN_CFG BYPASS_EN)
+ * at 7-bit address 0x0C (AK8963 datasheet 8.1); WIA (register 0x00) reads
+ * 0x48. */
+#define NL_AK8963_ADDRESS 0x0C
+#define NL_AK8963_WIA 0x48
+/* 16-bit output (CNTL1 BIT = 1): 0.15 uT per LSB (datasheet 5.1). */
+#define NL_AK8963_UT_PER_LSB 0.15
+
+/* The scale (uT per count) of each AK8963 axis from its fuse-ROM
+ * sensitivity adjustment ASA (registers 0x10..0x12): H_adj = H ((ASA -
+ * 128) * 0.5 / 128 + 1) (datasheet 8.3.11), times NL_AK8963_UT_PER_LSB. */
+void nl_imu_mag_scale(const uint8_t asa[3], double scale[3]);
+
+/* counts: HX HY HZ as the AK8963 holds them (its own axes); scale: from
+ * nl_imu_mag_scale; offset: the hard-iron offsets (uT, body frame).
+ * Writes the field in the body frame (uT): the AK8963's x is the
+ * MPU-9250's y, its y the MPU's x, its z the MPU's -z (MPU-9250 product
+ * specification 9.1), minus offset. */
+void nl_imu_mag_from_counts(const int16_t counts[3], const double scale[3],
+                            const double offset[3], double mag[3]);
+
+/* The inverse, as the chip measures (the chip models): the body-frame
+ * field mag (uT, offsets included: what the chip sees) to HX HY HZ counts
+ * for the unit scale of asa 128 (NL_AK8963_UT_PER_LSB), rounded to the
+ * nearest (floor(v + 0.5)), saturated at +-32760 (the 16-bit range,
+ * datasheet 8.3.5). */
+void nl_imu_mag_to_counts(const double mag[3], int16_t counts[3]);
+
+/* The tilt-compensated magnetic heading (rad, -pi..pi): the yaw of the
+ * body about the world's z axis counted counter-clockwise from the
+ * horizontal field, as the attitude's yaw is.  mag: body-frame field
+ * (uT); roll, pitch: the attitude (rad, nl_attitude).  The field is
+ * rotated level, h = Ry(pitch) Rx(roll) mag, and the heading is
+ * atan2(-h_y, h_x).  0 for a field with no horizontal part. */
+double nl_imu_mag_heading(const double mag[3], double roll, double pitch);
+
+/* The heading of the controller: the gyro's yaw (nl_attitude) for the
+ * turns, pulled toward the magnetometer's heading when one is read. */
+typedef struct nl_heading {
+    double yaw;               /* rad, -pi..pi */
+    double last_att_yaw;      /* the attitude's yaw at the last update */
+    int started;              /* 0 until the first update */
+} nl_heading;
+
+/* Wrap an angle (rad) into -pi..pi, once (for values in -3 pi..3 pi). */
+double nl_heading_wrap(double a);
+
+/* Unstarted: the first update takes the attitude's yaw. */
+void nl_heading_init(nl_heading *h);
+
+/* One tick: yaw += wrap(att_yaw - last_att_yaw) (the gyro's turn); then,
+ * if have_mag, yaw += min(1, gain dt) wrap(mag_yaw - yaw), all wrapped
+ * into -pi..pi.  The first call sets yaw = att_yaw (or mag_yaw when
+ * have_mag and gain > 0).  gain (1/s) >= 0, dt (s) > 0. */
+void nl_heading_update(nl_heading *h, double att_yaw, int have_mag,
+                       double mag_yaw, double gain, double dt);
 
 #ifdef __cplusplus
 }

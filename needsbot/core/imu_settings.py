@@ -38,7 +38,7 @@ def _c_defaults():
 _DEFAULT = _c_defaults()
 
 HEADER = ("; needsbot IMU settings and calibration (written by needsbot imu,\n"
-          "; read by the firmware). Units: rad/s, m/s^2.\n")
+          "; read by the firmware). Units: rad/s, m/s^2, uT.\n")
 
 
 @dataclass
@@ -57,6 +57,8 @@ class ImuSettings:
     accel_offset: List[float] = field(default_factory=lambda: list(_DEFAULT.accel_offset))
     accel_scale: List[float] = field(default_factory=lambda: list(_DEFAULT.accel_scale))
     calibrated: int = _DEFAULT.calibrated
+    mag_gain: float = _DEFAULT.mag_gain
+    mag_offset: List[float] = field(default_factory=lambda: list(_DEFAULT.mag_offset))
 
     def to_ini(self) -> str:
         """The file's text (what ``load`` reads back to equal settings)."""
@@ -66,12 +68,15 @@ class ImuSettings:
         lines += [f"sample_rate_hz = {self.sample_rate_hz}",
                   f"gyro_range_dps = {self.gyro_range_dps}",
                   f"accel_range_g = {self.accel_range_g}",
-                  f"dlpf_hz = {self.dlpf_hz}", "", "[calibration]"]
+                  f"dlpf_hz = {self.dlpf_hz}", f"mag_gain = {float(self.mag_gain)!r}",
+                  "", "[calibration]"]
         for name, vec in (("gyro_bias", self.gyro_bias), ("accel_offset", self.accel_offset),
                           ("accel_scale", self.accel_scale)):
             for axis, v in zip("xyz", vec):
                 lines.append(f"{name}_{axis} = {float(v)!r}")
         lines.append(f"calibrated = {self.calibrated}")
+        for axis, v in zip("xyz", self.mag_offset):
+            lines.append(f"mag_offset_{axis} = {float(v)!r}")
         return "\n".join(lines) + "\n"
 
     def check(self, where: str = "IMU settings") -> None:
@@ -120,4 +125,5 @@ def parse_imu_settings(text: str, where: str) -> ImuSettings:
                        sample_rate_hz=c.sample_rate_hz, gyro_range_dps=c.gyro_range_dps,
                        accel_range_g=c.accel_range_g, dlpf_hz=c.dlpf_hz,
                        gyro_bias=list(c.gyro_bias), accel_offset=list(c.accel_offset),
-                       accel_scale=list(c.accel_scale), calibrated=c.calibrated)
+                       accel_scale=list(c.accel_scale), calibrated=c.calibrated,
+                       mag_gain=c.mag_gain, mag_offset=list(c.mag_offset))

@@ -587,6 +587,46 @@ static void test_progress_along_the_start_heading(void **state)
     assert_near(r->ctl.heading, PI / 2, 1e-3);
 }
 
+static void test_heading_with_the_magnetometer(void **state)
+{
+    rig *r = &R;
+    /* a level body facing 0.7 rad from north in a 20 uT north, 45 uT down
+     * field: body-frame (20 cos 0.7, -20 sin 0.7, -45) uT */
+    const double field[3] = {20.0 * cos(0.7), -20.0 * sin(0.7), -45.0};
+    double drift, gyro_only;
+    (void)state;
+    /* a gyro z offset the start-up does not remove (no bias window): 50
+     * counts = 0.0133 rad/s; over 20 s the gyro's heading drifts 0.27 rad,
+     * the fused one settles at drift / gain = 0.027 rad */
+    setup_rig(r);
+    r->cfg.bias_s = 0.0;
+    r->cfg.mag_gain = 0.5;
+    assert_int_equal(init(r, NULL), NL_CTL_OK);
+    nl_imu_mag_to_counts(field, r->raw.mag);
+    r->raw.mag_state = NL_CTL_MAG_NEW;
+    level(&r->raw, 0, 0, 50);
+    start_up(r);
+    turn(r, 50, 1);
+    assert_near(r->ctl.mag_yaw, 0.7, 2e-3);   /* whole counts of 0.15 uT */
+    assert_near(r->ctl.heading, 0.0, 0.0);    /* the start heading: now */
+    turn(r, 50, 1000);
+    drift = 50 / 65.5 * PI / 180.0;
+    assert_near(r->ctl.heading, drift / 0.5, 2e-3);
+    /* gyro only, the same body: it drifts on */
+    setup_rig(r);
+    r->cfg.bias_s = 0.0;
+    assert_int_equal(init(r, NULL), NL_CTL_OK);
+    level(&r->raw, 0, 0, 50);
+    start_up(r);
+    turn(r, 50, 1001);
+    gyro_only = r->ctl.heading;
+    assert_near(gyro_only, 1000 * 0.02 * drift, 1e-6);
+    /* a bad gain */
+    setup_rig(r);
+    r->cfg.mag_gain = -1.0;
+    assert_int_equal(init(r, NULL), NL_CTL_EINVAL);
+}
+
 int test_ctl_group(void)
 {
     const struct CMUnitTest tests[] = {
@@ -602,6 +642,7 @@ int test_ctl_group(void)
         cmocka_unit_test(test_heading_integrates_the_z_rate),
         cmocka_unit_test(test_heading_bias_corrected),
         cmocka_unit_test(test_progress_along_the_start_heading),
+        cmocka_unit_test(test_heading_with_the_magnetometer),
     };
     return cmocka_run_group_tests_name("nl_ctl", tests, NULL, NULL);
 }

@@ -277,6 +277,121 @@ static void test_attitude_integrates_the_gyro_and_corrects_to_gravity(void **sta
     assert_near(att.roll, 0.0, 1e-3);
 }
 
+/* The body-frame field of a world field (north x, z up) seen by a body at
+ * yaw, pitch, roll (ZYX): b = (Rz Ry Rx)^T w. */
+static void field_in_body(const double w[3], double yaw, double pitch,
+                          double roll, double b[3])
+{
+    double cy = cos(yaw), sy = sin(yaw), cp = cos(pitch), sp = sin(pitch),
+           cr = cos(roll), sr = sin(roll), u[3], v[3];
+    /* Rz^T */
+    u[0] = cy * w[0] + sy * w[1];
+    u[1] = -sy * w[0] + cy * w[1];
+    u[2] = w[2];
+    /* Ry^T */
+    v[0] = cp * u[0] - sp * u[2];
+    v[1] = u[1];
+    v[2] = sp * u[0] + cp * u[2];
+    /* Rx^T */
+    b[0] = v[0];
+    b[1] = cr * v[1] + sr * v[2];
+    b[2] = -sr * v[1] + cr * v[2];
+}
+
+static void test_mag_heading_tilt_compensated(void **state)
+{
+    /* 20 uT north, 45 uT down: central Europe */
+    const double w[3] = {20.0, 0.0, -45.0};
+    const double yaws[] = {0.0, 0.7, -2.0, 3.0};
+    const double tilts[] = {0.0, 0.3, -0.25};
+    double b[3];
+    size_t i, j, k;
+    (void)state;
+    for (i = 0; i < 4; i++)
+        for (j = 0; j < 3; j++)
+            for (k = 0; k < 3; k++) {
+                field_in_body(w, yaws[i], tilts[j], tilts[k], b);
+                assert_near(nl_imu_mag_heading(b, tilts[k], tilts[j]), yaws[i], 1e-12);
+            }
+    /* uncompensated, a 0.3 rad pitch at yaw 0.7 reads far off: the tilt
+     * matters (so the test would catch its loss) */
+    field_in_body(w, 0.7, 0.3, 0.0, b);
+    assert_true(fabs(nl_imu_mag_heading(b, 0.0, 0.0) - 0.7) > 0.1);
+    b[0] = b[1] = 0.0;
+    b[2] = -45.0;
+    assert_near(nl_imu_mag_heading(b, 0.0, 0.0), 0.0, 0.0);
+}
+
+static void test_mag_counts_axes_and_scale(void **state)
+{
+    const uint8_t asa[3] = {128, 0, 255};
+    const double unit[3] = {NL_AK8963_UT_PER_LSB, NL_AK8963_UT_PER_LSB,
+                            NL_AK8963_UT_PER_LSB};
+    const double zero[3] = {0.0, 0.0, 0.0}, off[3] = {1.0, -2.0, 3.0};
+    const double body[3] = {12.3, -4.5, -40.05};
+    double scale[3], m[3];
+    int16_t c[3], big[3];
+    (void)state;
+    nl_imu_mag_scale(asa, scale);
+    assert_near(scale[0], 0.15, 0.0);
+    assert_near(scale[1], 0.15 * 0.5, 1e-15);
+    assert_near(scale[2], 0.15 * (1.0 + 127.0 * 0.5 / 128.0), 1e-15);
+    /* the AK8963's x is the body's y, its y the body's x, its z down */
+    nl_imu_mag_to_counts(body, c);
+    assert_int_equal(c[0], -30);      /* -4.5 / 0.15 */
+    assert_int_equal(c[1], 82);       /* 12.3 / 0.15 */
+    assert_int_equal(c[2], 267);      /* 40.05 / 0.15 */
+    nl_imu_mag_from_counts(c, unit, zero, m);
+    assert_near(m[0], 12.3, 1e-12);
+    assert_near(m[1], -4.5, 1e-12);
+    assert_near(m[2], -40.05, 1e-12);
+    nl_imu_mag_from_counts(c, unit, off, m);
+    assert_near(m[0], 11.3, 1e-12);
+    assert_near(m[1], -2.5, 1e-12);
+    assert_near(m[2], -43.05, 1e-12);
+    m[0] = 1e4;
+    m[1] = -1e4;
+    m[2] = 0.0;
+    nl_imu_mag_to_counts(m, big);
+    assert_int_equal(big[0], -32760);
+    assert_int_equal(big[1], 32760);
+}
+
+static void test_heading_fusion(void **state)
+{
+    nl_heading h;
+    double att = 0.0, err;
+    int i;
+    (void)state;
+    /* gyro only: the attitude's yaw increments, through the wrap at pi */
+    nl_heading_init(&h);
+    nl_heading_update(&h, 3.0, 0, 0.0, 0.5, 0.02);
+    assert_near(h.yaw, 3.0, 0.0);
+    nl_heading_update(&h, -3.0, 0, 0.0, 0.5, 0.02); /* turned +0.283 rad */
+    assert_near(h.yaw, -3.0, 1e-12);
+    nl_heading_update(&h, -3.0, 1, 1.0, 0.0, 0.02); /* gain 0: no pull */
+    assert_near(h.yaw, -3.0, 1e-12);
+    /* a magnetometer at 1.0 rad, the gyro still: the error shrinks by
+     * (1 - gain dt) per reading */
+    nl_heading_init(&h);
+    nl_heading_update(&h, 0.0, 0, 0.0, 0.5, 0.02);
+    for (i = 0; i < 100; i++)
+        nl_heading_update(&h, att, 1, 1.0, 0.5, 0.02);
+    assert_near(h.yaw, 1.0 - pow(1.0 - 0.01, 100), 1e-12);
+    /* a drifting gyro (0.01 rad/s) against a fixed field: the error stays
+     * at drift / gain = 0.02 rad instead of growing */
+    nl_heading_init(&h);
+    for (i = 0; i < 5000; i++) {
+        att = nl_heading_wrap(att + 0.01 * 0.02);
+        nl_heading_update(&h, att, 1, 0.0, 0.5, 0.02);
+    }
+    err = h.yaw;
+    assert_near(err, 0.02, 1e-3);
+    assert_near(nl_heading_wrap(3.5), 3.5 - 2.0 * PI, 1e-15);
+    assert_near(nl_heading_wrap(-3.5), -3.5 + 2.0 * PI, 1e-15);
+    assert_near(nl_heading_wrap(1.0), 1.0, 0.0);
+}
+
 int test_imu_group(void)
 {
     const struct CMUnitTest tests[] = {
@@ -287,6 +402,9 @@ int test_imu_group(void)
         cmocka_unit_test(test_bias_only_when_still),
         cmocka_unit_test(test_attitude_starts_from_the_accelerometer),
         cmocka_unit_test(test_attitude_integrates_the_gyro_and_corrects_to_gravity),
+        cmocka_unit_test(test_mag_heading_tilt_compensated),
+        cmocka_unit_test(test_mag_counts_axes_and_scale),
+        cmocka_unit_test(test_heading_fusion),
     };
     return cmocka_run_group_tests_name("shared: nl_imu", tests, NULL, NULL);
 }
