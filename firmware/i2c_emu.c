@@ -37,6 +37,15 @@
 #define MPU_GYRO_CONFIG 0x1B
 #define MPU_DATA 0x3B
 #define MPU_DATA_LEN 14              /* accel xyz, temp, gyro xyz: 0x3B..0x48 */
+#define MPU_INT_PIN_CFG 0x37
+#define MPU_BYPASS_EN 0x02
+#define AK_WIA 0x00
+#define AK_ST1 0x02
+#define AK_HXL 0x03
+#define AK_ST2 0x09
+#define AK_CNTL1 0x0A
+#define AK_ASA 0x10
+#define AK_MODE_FUSE 0x0F
 #define VL_SYSRANGE_START 0x00
 #define VL_INT_CLEAR 0x0B
 #define VL_INT_STATUS 0x13
@@ -66,6 +75,10 @@ static void reset_regs(i2c_emu_dev *d)
         d->regs[MPU_WHO] = d->who_am_i;
         d->regs[MPU_PWR1] = MPU_PWR1_BIT_SLEEP; /* asleep after power-on */
         d->mpu_next_us = 0;          /* the first sample once awake */
+        break;
+    case I2C_EMU_AK8963:
+        d->regs[AK_WIA] = NL_AK8963_WIA;
+        d->mag_next_us = 0;
         break;
     case I2C_EMU_VL53L0X:
         d->regs[0xC0] = 0xEE;        /* IDENTIFICATION_MODEL_ID */
@@ -111,6 +124,51 @@ i2c_emu_dev *i2c_emu_add_mpu(i2c_emu *e, uint16_t addr, uint8_t who_am_i)
         reset_regs(d);
     }
     return d;
+}
+
+i2c_emu_dev *i2c_emu_add_ak8963(i2c_emu *e, i2c_emu_dev *mpu)
+{
+    i2c_emu_dev *d;
+    if (!mpu || !(d = i2c_emu_add(e, I2C_EMU_AK8963, NL_AK8963_ADDRESS)))
+        return NULL;
+    d->host = mpu;
+    return d;
+}
+
+void i2c_emu_ak8963_set_field(i2c_emu_dev *d, const double field_ut[3])
+{
+    int i;
+    nl_imu_mag_to_counts(field_ut, d->mag_counts);
+    d->mag_overflow = 0;
+    for (i = 0; i < 3; i++)
+        if (d->mag_counts[i] == 32760 || d->mag_counts[i] == -32760)
+            d->mag_overflow = 1;
+}
+
+/* AK8963: the sample period of a continuous mode (us), 0 for none. */
+static uint64_t ak_period_us(const i2c_emu_dev *d)
+{
+    switch (d->regs[AK_CNTL1] & 0x0F) {
+    case 0x02: return 125000u;       /* mode 1: 8 Hz */
+    case 0x06: return 10000u;        /* mode 2: 100 Hz */
+    default: return 0;
+    }
+}
+
+/* AK8963: the first read of a period takes a sample. */
+static void ak_latch(i2c_emu_dev *d, uint64_t now_us)
+{
+    uint64_t period = ak_period_us(d);
+    int i;
+    if (!period || now_us < d->mag_next_us)
+        return;
+    for (i = 0; i < 3; i++) {
+        d->regs[AK_HXL + 2 * i] = (uint8_t)((uint16_t)d->mag_counts[i] & 0xff);
+        d->regs[AK_HXL + 2 * i + 1] = (uint8_t)((uint16_t)d->mag_counts[i] >> 8);
+    }
+    d->regs[AK_ST1] |= 0x01;
+    d->regs[AK_ST2] = d->mag_overflow ? 0x18 : 0x10;   /* BITM: 16-bit */
+    d->mag_next_us = now_us / period * period + period;
 }
 
 i2c_emu_dev *i2c_emu_find(i2c_emu *e, uint16_t addr)
@@ -197,6 +255,12 @@ static void dev_write(i2c_emu_dev *d, uint8_t reg, uint8_t v, uint64_t now_us)
         }
         d->regs[reg] = v;
         break;
+    case I2C_EMU_AK8963:
+        if (reg == AK_CNTL1) {
+            d->regs[reg] = v;
+            d->mag_next_us = now_us;     /* a new mode samples at once */
+        }
+        return;                          /* the rest is read-only */
     case I2C_EMU_VL53L0X:
         if (reg == VL_SYSRANGE_START && (v & 1)) {
             d->regs[VL_RANGE_STATUS] = 0x0B << 3; /* range valid */
@@ -238,6 +302,8 @@ static uint8_t dev_read(const i2c_emu_dev *d, uint8_t reg)
         reg < MPU_DATA + MPU_DATA_LEN &&
         (d->in_reset || (d->regs[MPU_PWR1] & MPU_PWR1_BIT_SLEEP)))
         return 0;
+    if (d->kind == I2C_EMU_AK8963 && reg >= AK_ASA && reg < AK_ASA + 3)
+        return (d->regs[AK_CNTL1] & 0x0F) == AK_MODE_FUSE ? 128 : 0;
     if (d->kind == I2C_EMU_PCA9685 && reg >= PCA_ALL_LED && reg < PCA_ALL_LED + 4)
         return 0;                    /* ALL_LED_*: write only, read zero */
     if (d->kind == I2C_EMU_VL53L0X && (d->regs[VL_INT_STATUS] & 7) &&
@@ -255,6 +321,10 @@ static int answers(const i2c_emu_dev *d, uint16_t addr)
     unsigned k;
     if (!d->present)
         return 0;
+    if (d->kind == I2C_EMU_AK8963 &&
+        (!d->host || d->host->in_reset ||
+         !(d->host->regs[MPU_INT_PIN_CFG] & MPU_BYPASS_EN)))
+        return 0;                    /* behind a closed bypass */
     if (d->addr == addr)
         return 1;
     if (d->kind != I2C_EMU_PCA9685)
@@ -430,8 +500,12 @@ static int emu_transfer(void *ctx, i2c_xfer *msgs, unsigned n)
         if (msgs[i].flags & I2C_XFER_READ) {
             if (d->kind == I2C_EMU_MPU)
                 mpu_latch(d, e->now_us);
+            if (d->kind == I2C_EMU_AK8963)
+                ak_latch(d, e->now_us);
             for (j = 0; j < msgs[i].len; j++) {
                 msgs[i].buf[j] = dev_read(d, d->ptr);
+                if (d->kind == I2C_EMU_AK8963 && d->ptr == AK_ST2)
+                    d->regs[AK_ST1] &= (uint8_t)~0x01;  /* sample read */
                 d->ptr = next_reg(d, d->ptr);
             }
         }

@@ -46,6 +46,14 @@
  *            they read 0, as a sleeping chip's do.  A sample carries the
  *            MEMS noise i2c_emu_mpu_set_noise gives (none by default: the
  *            register tests read the input exactly).
+ *   AK8963   (behind an MPU-9250) answers at 0x0C only while its MPU's
+ *            INT_PIN_CFG BYPASS_EN is set and the MPU is out of reset; WIA
+ *            0x48; the fuse ROM's ASA (0x10..0x12, 128 = no adjustment)
+ *            reads only in fuse-ROM mode (CNTL1 0x0F), 0 otherwise; in a
+ *            continuous mode (CNTL1 MODE 2: 8 Hz, 6: 100 Hz) a sample of
+ *            the input is taken at the first read of each period, ST1
+ *            DRDY set, HX..HZ little-endian, ST2 HOFL if the input
+ *            saturated; reading ST2 clears DRDY (datasheet 8.3.3..8.3.6).
  *   VL53L0X  IDENTIFICATION_MODEL_ID 0xC0 = 0xEE; SYSRANGE_START = 1 starts
  *            a single-shot measurement that is ready at once; its result
  *            registers read the model's range_mm at the moment they are
@@ -88,7 +96,8 @@ enum i2c_emu_kind {
     I2C_EMU_GENERIC = 0,   /* plain 256-byte register file */
     I2C_EMU_PCA9685,
     I2C_EMU_MPU,
-    I2C_EMU_VL53L0X
+    I2C_EMU_VL53L0X,
+    I2C_EMU_AK8963         /* the MPU-9250's magnetometer (i2c_emu_add_ak8963) */
 };
 
 struct i2c_emu;
@@ -118,6 +127,10 @@ typedef struct i2c_emu_dev {
                                  in +-this many counts (0: none) */
     uint32_t noise_state;     /* its xorshift32 state (never 0) */
     int mpu_fault;            /* MPU: enum i2c_emu_mpu_fault */
+    struct i2c_emu_dev *host; /* AK8963: the MPU-9250 whose bypass it is behind */
+    int16_t mag_counts[3];    /* AK8963: input HX HY HZ (its axes, counts) */
+    int mag_overflow;         /* AK8963: the input saturates (ST2 HOFL) */
+    uint64_t mag_next_us;     /* AK8963: bus time the next sample is due */
 } i2c_emu_dev;
 
 typedef struct i2c_emu {
@@ -146,6 +159,12 @@ i2c_emu_dev *i2c_emu_add(i2c_emu *e, int kind, uint16_t addr);
  * MPU-6500, 0x71 MPU-9250); NULL if full.  Its input is all zero counts
  * until set. */
 i2c_emu_dev *i2c_emu_add_mpu(i2c_emu *e, uint16_t addr, uint8_t who_am_i);
+/* Add the AK8963 of the MPU-9250 model mpu at NL_AK8963_ADDRESS; NULL if
+ * full or mpu is NULL.  Its input is zero until set. */
+i2c_emu_dev *i2c_emu_add_ak8963(i2c_emu *e, i2c_emu_dev *mpu);
+/* AK8963: the field it measures from now on, body frame (uT; the chip's
+ * axes and counts: nl_imu_mag_to_counts, ASA 128). */
+void i2c_emu_ak8963_set_field(i2c_emu_dev *d, const double field_ut[3]);
 /* The device whose own address is addr, or NULL. */
 i2c_emu_dev *i2c_emu_find(i2c_emu *e, uint16_t addr);
 /* Attach e to bus (e must outlive the bus; close does nothing). */

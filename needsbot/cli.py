@@ -41,6 +41,8 @@ COMMANDS: Dict[str, List[Tuple[str, str, str]]] = {
          "list the devices on an I2C bus and name the known ones"),
         ("imu", "needsbot.tools.imu",
          "find the MPU-6050/6500/9250, imu.ini, --calibrate, live roll/pitch/yaw"),
+        ("mag-cal", "needsbot.tools.mag_cal",
+         "MPU-9250 magnetometer hard-iron offsets (turn the robot) -> imu.ini"),
         ("servo-cal", "needsbot.tools.servo_cal",
          "interactive servo calibration -> servo_calibration.ini"),
         ("policy", "needsbot.tools.policy", "inspect a policy file, or diff two"),

@@ -71,3 +71,24 @@ VL53L0X_REVISION_ID = 0x10
 VL53L0X_SYSRANGE_BIT_START = 0x01
 VL53L0X_INT_STATUS_MASK = 0x07      # RESULT_INTERRUPT_STATUS bits 2:0: new sample ready = 4
 VL53L0X_OUT_OF_RANGE_MM = 8190      # nothing in range
+
+# ---- AK8963 (the MPU-9250's magnetometer, AKM datasheet MS1356-E-02) --------
+#: MPU-9250 register map 4.15 / 4.29: the bypass that puts the AK8963 on the
+#: host's bus, and the MPU's own I2C master that must be off for it
+MPU_REG_INT_PIN_CFG = 0x37
+MPU_INT_PIN_CFG_BYPASS_EN = 0x02
+MPU_REG_USER_CTRL = 0x6A
+MPU_USER_CTRL_I2C_MST_EN = 0x20
+AK8963_ADDR = 0x0C
+AK8963_REG_WIA = 0x00               # reads AK8963_WIA
+AK8963_WIA = 0x48
+AK8963_REG_ST1 = 0x02               # bit 0 DRDY
+AK8963_REG_HXL = 0x03               # HX HY HZ little-endian, 0x03..0x08
+AK8963_REG_ST2 = 0x09               # bit 3 HOFL; reading it ends a sample
+AK8963_REG_CNTL1 = 0x0A             # bits 3:0 mode, bit 4 BIT (16-bit output)
+AK8963_REG_ASAX = 0x10              # fuse ROM ASAX ASAY ASAZ
+AK8963_ST1_DRDY = 0x01
+AK8963_ST2_HOFL = 0x08
+AK8963_MODE_POWER_DOWN = 0x00
+AK8963_MODE_FUSE_ROM = 0x0F
+AK8963_MODE_CONT_100HZ_16BIT = 0x16

@@ -13,6 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "ak8963.h"
 #include "i2c_emu.h"
 #include "mpu.h"
 #include "pca9685.h"
@@ -129,6 +130,72 @@ static void test_mpu_detect(void **state)
         assert_int_equal(d->regs[MPU_REG_CONFIG], 3);             /* 44 Hz */
         assert_int_equal(d->regs[MPU_REG_SMPLRT_DIV], 9);
     }
+}
+
+/* The MPU-9250's AK8963 behind the bypass: found, its fuse ROM read, 16-bit
+ * continuous 100 Hz, one sample per 10 ms period; no AK8963 (an MPU-6500
+ * sold as a 9250), or a closed bypass, answers nothing. */
+static void test_ak8963(void **state)
+{
+    const double field[3] = {15.0, -6.0, -42.0};
+    i2c_emu e;
+    i2c_bus bus;
+    mpu m;
+    ak8963 a;
+    nl_imu_cfg c;
+    i2c_emu_dev *d, *ak;
+    int16_t counts[3];
+    double got[3];
+    const double zero[3] = {0.0, 0.0, 0.0};
+    (void)state;
+    nl_imu_cfg_default(&c);
+    i2c_emu_init(&e);
+    d = i2c_emu_add_mpu(&e, 0x68, 0x71);
+    ak = i2c_emu_add_ak8963(&e, d);
+    assert_non_null(ak);
+    i2c_emu_bus(&e, &bus);
+    assert_int_equal(mpu_init(&m, &bus, &c), 0);
+    /* closed bypass (after the MPU's reset): nothing at 0x0C */
+    {
+        uint8_t v;
+        assert_int_equal(i2c_read_u8(&bus, NL_AK8963_ADDRESS, AK8963_REG_WIA, &v), -ENXIO);
+    }
+    i2c_emu_ak8963_set_field(ak, field);
+    assert_int_equal(ak8963_init(&a, &bus, m.addr), 0);
+    assert_int_equal(d->regs[MPU_REG_INT_PIN_CFG], MPU_INT_PIN_CFG_BYPASS_EN);
+    assert_int_equal(a.wia, NL_AK8963_WIA);
+    assert_int_equal(a.asa[0], 128);          /* read in fuse-ROM mode */
+    assert_int_equal(ak->regs[AK8963_REG_CNTL1], AK8963_MODE_CONT_100HZ_16BIT);
+    assert_true(fabs(a.scale[0] - NL_AK8963_UT_PER_LSB) < 1e-15);
+    assert_int_equal(ak8963_read(&a, counts), 1);
+    nl_imu_mag_from_counts(counts, a.scale, zero, got);
+    assert_true(fabs(got[0] - 15.0) < 0.08 && fabs(got[1] + 6.0) < 0.08 &&
+                fabs(got[2] + 42.0) < 0.08);
+    /* the same period: no new sample; the next one: a sample */
+    assert_int_equal(ak8963_read(&a, counts), 0);
+    i2c_emu_advance_us(&e, 10000);
+    assert_int_equal(ak8963_read(&a, counts), 1);
+    /* a magnet on the sensor: overflow, no sample */
+    {
+        const double magnet[3] = {6000.0, 0.0, 0.0};
+        i2c_emu_ak8963_set_field(ak, magnet);
+        i2c_emu_advance_us(&e, 10000);
+        assert_int_equal(ak8963_read(&a, counts), 0);
+    }
+    /* an MPU-9250 without its AK8963 */
+    i2c_emu_init(&e);
+    i2c_emu_add_mpu(&e, 0x68, 0x71);
+    i2c_emu_bus(&e, &bus);
+    assert_int_equal(mpu_init(&m, &bus, &c), 0);
+    assert_int_equal(ak8963_init(&a, &bus, m.addr), -ENXIO);
+    /* something else at 0x0C */
+    i2c_emu_init(&e);
+    d = i2c_emu_add_mpu(&e, 0x68, 0x71);
+    ak = i2c_emu_add_ak8963(&e, d);
+    i2c_emu_bus(&e, &bus);
+    assert_int_equal(mpu_init(&m, &bus, &c), 0);
+    ak->regs[AK8963_REG_WIA] = 0x47;
+    assert_int_equal(ak8963_init(&a, &bus, m.addr), -ENODEV);
 }
 
 static void test_mpu_who_mismatch(void **state)
@@ -603,6 +670,7 @@ int fw_test_drivers(void)
         cmocka_unit_test(test_mpu_missing),
         cmocka_unit_test(test_mpu_reset_wait),
         cmocka_unit_test(test_mpu_burst),
+        cmocka_unit_test(test_ak8963),
         cmocka_unit_test(test_vl53l0x),
         cmocka_unit_test(test_bus_faults),
         cmocka_unit_test(test_vectors_mpu),
