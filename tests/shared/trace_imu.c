@@ -68,5 +68,32 @@ int main(void)
             printf("%ld %.12f %.12f %.12f %a %a %a %a\n", t, a.roll, a.pitch,
                    a.yaw, a.q[0], a.q[1], a.q[2], a.q[3]);
     }
+    /* the heading: the filter's yaw fused with AK8963 counts of a field
+     * whose heading turns by one count-derived step per tick (integers in,
+     * so the same inputs everywhere), through the wrap at pi */
+    {
+        nl_heading h;
+        const uint8_t asa[3] = {128, 120, 140};
+        const double off[3] = {1.5, -2.0, 3.0};
+        double scale[3], mag[3];
+        int16_t m[3];
+        nl_imu_mag_scale(asa, scale);
+        nl_heading_init(&h);
+        for (t = 0; t < 5000; t++) {
+            long k = t % 400;
+            /* the field turning in the horizontal plane: a square path of
+             * integer counts around (0, 0), 45 uT down */
+            m[0] = (int16_t)(k < 100 ? 130 : k < 200 ? 130 - 2 * (k - 100) :
+                             k < 300 ? -70 : -70 + 2 * (k - 300));
+            m[1] = (int16_t)(k < 100 ? -100 + 2 * k : k < 200 ? 100 :
+                             k < 300 ? 100 - 2 * (k - 200) : -100);
+            m[2] = 300;
+            nl_imu_mag_from_counts(m, scale, off, mag);
+            nl_heading_update(&h, nl_heading_wrap(0.01 * (double)(t % 700)), t % 2 == 0,
+                              nl_imu_mag_heading(mag, 0.05, -0.03), 0.5, 0.02);
+            if (t % 50 == 0)
+                printf("heading %ld %a %a %a %.12f\n", t, mag[0], mag[1], mag[2], h.yaw);
+        }
+    }
     return 0;
 }
