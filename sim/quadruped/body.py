@@ -49,6 +49,14 @@ from needsbot.sim.quadruped.urdf import write_urdf
 #: the simulated world's gravity (m/s^2)
 GRAVITY = 9.81
 
+#: rms noise of a MEMS IMU behind its 44 Hz DLPF, on every sample: 300
+#: ug/sqrt(Hz) and 0.005 deg/s/sqrt(Hz) (MPU-6500, MPU-6050 product
+#: specifications).  Always there: a live chip's samples never repeat for
+#: long, and the firmware stops on ones that do (firmware/fw_safety.h); the
+#: standing robot, its feet anchored, is otherwise perfectly still.
+CHIP_ACCEL_NOISE_MPS2 = 300e-6 * 9.80665 * math.sqrt(44.0)
+CHIP_GYRO_NOISE_RADPS = math.radians(0.005) * math.sqrt(44.0)
+
 
 def vl53l0x_mm(range_m: float) -> int:
     """The VL53L0X's reading of a range: whole millimetres, rounded."""
@@ -71,7 +79,8 @@ class QuadrupedBody:
         goal_m: forward distance of success (m); the wall stands 0.5 m past it.
         fall_ratio: a fall below this fraction of the standing torso height.
         imu_noise: std of the Gaussian noise on every sample's rates (rad/s)
-            and accelerations (10x, m/s^2).
+            and accelerations (10x, m/s^2), beyond the chip's own
+            (CHIP_ACCEL_NOISE_MPS2, CHIP_GYRO_NOISE_RADPS, always added).
         imu_bias: std of a constant bias of the same, drawn per episode.
         range_noise_m: std of the range sensor's noise (m).
         position_gain: PyBullet position-control gain of the servos.
@@ -108,6 +117,7 @@ class QuadrupedBody:
         self._simu.accel_lsb_per_g = lsb_g
         self._simu.gyro_lsb_per_dps = lsb_dps
         self._noise6 = ffi.new("double[6]")
+        self._zero8 = np.zeros(8)
         #: the chips' data of the last tick (nl_ctl_raw): MPU counts, range mm
         self.raw = ffi.new("nl_ctl_raw *")
         self.raw.range = lib.NL_CTL_RANGE_NEW
@@ -234,15 +244,18 @@ class QuadrupedBody:
 
     def _imu_noise(self):
         """This tick's IMU noise and bias as sim_imu_sample takes them
-        (accel m/s^2, gyro rad/s), or NULL."""
-        if not (self.imu_noise > 0 or self.imu_bias > 0):
-            return ffi.NULL
-        noise = (self._rng.normal(0, self.imu_noise, 8) if self.imu_noise > 0
-                 else np.zeros(8)) + self._bias
+        (accel m/s^2, gyro rad/s): the chip's own noise, plus imu_noise
+        and the episode's bias when set."""
         n = self._noise6
+        if self.imu_noise > 0 or self.imu_bias > 0:
+            noise = (self._rng.normal(0, self.imu_noise, 8) if self.imu_noise > 0
+                     else np.zeros(8)) + self._bias
+        else:
+            noise = self._zero8
+        chip = self._rng.standard_normal(6)
         for i in range(3):
-            n[i] = 10.0 * noise[5 + i]
-            n[3 + i] = noise[2 + i]
+            n[i] = 10.0 * noise[5 + i] + CHIP_ACCEL_NOISE_MPS2 * chip[i]
+            n[3 + i] = noise[2 + i] + CHIP_GYRO_NOISE_RADPS * chip[3 + i]
         return n
 
     def _range(self, pos, m) -> float:

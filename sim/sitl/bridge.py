@@ -51,7 +51,7 @@ from typing import Dict, List, Optional, Sequence
 from needsbot.chips import MPU, PCA9685, VL53L0X, Bus, NoAcknowledge
 from needsbot.core.mpu import GRAVITY as G
 from needsbot.core.servo import OFF, PwmGrid, ServoCalibration
-from needsbot.sim.quadruped.body import vl53l0x_mm
+from needsbot.sim.quadruped.body import CHIP_ACCEL_NOISE_MPS2, CHIP_GYRO_NOISE_RADPS, vl53l0x_mm
 
 PROTOCOL = "needsbot-sitl 1"
 
@@ -79,10 +79,9 @@ class StandInBody:
     noise (seeded: runs repeat): the firmware stops on samples that do not
     change (firmware/fw_safety.h)."""
 
-    # rms noise of a MEMS IMU behind a 44 Hz DLPF: 300 ug/sqrt(Hz) and
-    # 0.005 deg/s/sqrt(Hz) (MPU-6500, MPU-6050 product specifications)
-    ACCEL_NOISE_MPS2 = 300e-6 * G * math.sqrt(44.0)
-    GYRO_NOISE_RADPS = math.radians(0.005) * math.sqrt(44.0)
+    # the chip noise of the PyBullet body's IMU (sim/quadruped/body.py)
+    ACCEL_NOISE_MPS2 = CHIP_ACCEL_NOISE_MPS2
+    GYRO_NOISE_RADPS = CHIP_GYRO_NOISE_RADPS
 
     def __init__(self, rest: Sequence[float], calibration: ServoCalibration,
                  wall_m: float = 2.0, osc_hz: float = 25e6, control_hz: float = 50.0,
