@@ -84,6 +84,13 @@ SENSE_OPTIONS = ("tilt_limit_rad", "roll_bins", "roll_max_rad", "pitch_bins", "p
                  "rate_bins", "rate_max_rad_s", "height_bins", "foot_x_bins", "foot_x_max_m",
                  "foot_lift", "lift_threshold_m", "progress_bins", "fall_ratio",
                  "heading_bins", "heading_max_rad", "heading_limit_rad")
+#: the trainer's own sensing defaults where they differ from the C's
+#: (nl_quad_sense_default keeps the heading off, so that a policy.ini
+#: written before the heading existed reads as it was trained); written
+#: into settings.json and policy.ini, so a run resumes and a policy loads
+#: with what it was trained with.  Chosen by experiment: README.md,
+#: "Heading".
+SENSE_DEFAULTS: Dict[str, Any] = {"heading_bins": 3}
 PRIM_OPTIONS = ("step_rad", "stride_m", "lift_m", "push_m")
 _INT_SENSE = {"roll_bins", "pitch_bins", "rate_bins", "height_bins", "foot_x_bins",
               "foot_lift", "progress_bins", "heading_bins"}
@@ -115,8 +122,10 @@ def add_parameter_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("sensing and primitive set (default: the set's own, "
                              "see shared/nl_quad.h)")
     for dest in SENSE_OPTIONS:
+        default = SENSE_DEFAULTS.get(dest)
         g.add_argument(_flag(dest), dest=dest, type=int if dest in _INT_SENSE else float,
-                       default=None, help=f"nl_quad_sense_cfg.{dest}")
+                       default=default, help=f"nl_quad_sense_cfg.{dest}" +
+                       (f" (default: {default})" if default is not None else ""))
     for dest in PRIM_OPTIONS:
         g.add_argument(_flag(dest), dest=dest, type=float, default=None,
                        help=f"nl_quad_primset.{dest}")

@@ -212,7 +212,7 @@ def test_bridge_rejects_other_protocol_version():
 ENV_REST_HOLD_S, ENV_BIAS_S = 0.5, 1.0
 
 
-def sitl_env_run(firmware, policy, tmp_path, actions, extra="", runner=()):
+def sitl_env_run(firmware, policy, tmp_path, actions, extra="", runner=(), seed=0):
     """The firmware on the PyBullet robot for `actions` primitives after
     its start-up (rest hold + gyro bias at rest, as the env's reset runs
     it); returns (result, bridge trace, firmware CSV rows, index of the
@@ -223,7 +223,7 @@ def sitl_env_run(firmware, policy, tmp_path, actions, extra="", runner=()):
                        f"[loop]\nbias_s = {ENV_BIAS_S!r}\n"
                        f"[safety]\nrest_hold_s = {ENV_REST_HOLD_S!r}\n" + extra)
     trace: list = []
-    body = EnvBody(seed=0)
+    body = EnvBody(seed=seed)   # the env's seed: its IMU's chip noise
     lead = round(ENV_REST_HOLD_S * 50) + round(ENV_BIAS_S * 50)   # start-up ticks
     res = run_firmware(firmware, cfg, body, ServoCalibration(CAL), range_addr=0x29,
                        trace=trace, extra_args=["--max-ticks", str(lead + actions * ticks_per_action),
@@ -265,7 +265,7 @@ def test_sitl_runs_trained_policy(firmware, trained, robot, tmp_path):
     assert dist > 0.5, f"the firmware did not walk the robot forward: {dist:.3f} m in 16 s"
 
 
-def trainer_episode(policy: Path, max_actions: int = 300):
+def trainer_episode(policy: Path, max_actions: int = 300, env_seed: int = 0):
     """The trainer's own episode loop (needsbot.trainer.quadruped.run_episode,
     the settings of policy.ini, env seed 0, no noise), recording at every
     decision: the primitive, the state key, what the controller sensed
@@ -302,7 +302,7 @@ def trainer_episode(policy: Path, max_actions: int = 300):
         return prim
 
     ctl.decide = recording_decide
-    row = run_episode(task, agent, algo, env_seed=0)
+    row = run_episode(task, agent, algo, env_seed=env_seed)
     task.close()
     return rec, row
 
@@ -335,7 +335,10 @@ def test_sitl_walk_matches_evaluate(firmware, tmp_path):
         ticks = read_task_ticks(policy.parent / "policy.ini")
         t = actions * ticks / 50.0
         assert abs(t - e0["time_s"]) < 1e-6
-        res, trace, fw, first, dist = sitl_env_run(firmware, policy, out, actions)
+        # the same env seed as evaluate's episode (the chip noise of the
+        # simulated IMU is drawn from it)
+        seed = int(ev["seed_base"])
+        res, trace, fw, first, dist = sitl_env_run(firmware, policy, out, actions, seed=seed)
         fell = any(r["fell"] for r in trace[:first + actions * ticks + 1])
         summary[policy.parent.name] = {
             "evaluate": {"distance_m": e0["distance_m"], "time_s": e0["time_s"],
@@ -344,7 +347,7 @@ def test_sitl_walk_matches_evaluate(firmware, tmp_path):
             "distance_ratio": dist / e0["distance_m"]}
 
         # where a difference would come from, decision by decision
-        rec, _ = trainer_episode(policy)
+        rec, _ = trainer_episode(policy, env_seed=seed)
         assert len(rec["prims"]) == actions
         dec = [r for r in fw if r["decided"] == "1"][:actions]
         fw_prims = [int(r["prim"]) for r in dec]
@@ -426,8 +429,10 @@ def test_golden_trace_same_decisions(firmware, trained, tmp_path):
         f.write("roll,pitch,rate_x,rate_y,rate_z,progress_m,heading\n")
         for o in rec["obs"]:         # what the controller sensed at each decision
             f.write(",".join(repr(float(v)) for v in o) + "\n")
+    # success_distance_m: the trainer's episode ends on the simulator's
+    # truth; the firmware's own progress must not end it earlier
     cfg = write_config(tmp_path / "replay.ini", trained, settings,
-                       "[learn]\nepisode_actions = 1000\n")
+                       "[learn]\nepisode_actions = 1000\nsuccess_distance_m = 100\n")
     r = subprocess.run([str(firmware), "--config", str(cfg), "--replay", str(replay),
                         "--log-csv", str(tmp_path / "fw.csv")], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]

@@ -7,6 +7,9 @@ import pytest
 
 from needsbot.trainer import quadruped as tq
 from needsbot.cli import main as needsbot_main
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _rows(path):
@@ -154,3 +157,22 @@ def test_bad_servo_calibration_named(tmp_path, capsys):
     with pytest.raises(SystemExit):
         needsbot_main(["train", "quadruped", "--sensors", "ideal", "--out", str(tmp_path)])
     assert "--sensors" in capsys.readouterr().err
+
+
+def test_heading_in_the_state_by_default_old_policies_as_trained(tmp_path):
+    """A new run senses the heading (3 bins, trainer default) and says so in
+    policy.ini and settings.json; a policy.ini from before the heading has
+    no heading keys and reads with it off (its keys as trained)."""
+    from needsbot.core.robot import load_robot
+    from needsbot.core.task import read_task_ini
+    out = tmp_path / "run"
+    assert needsbot_main(["train", "quadruped", "--episodes", "1", "--max-actions", "20",
+                          "--seed", "0", "--out", str(out), "--no-progress", "--no-plot"]) == 0
+    sensing, _, _ = read_task_ini(out / "policy.ini", load_robot())
+    assert sensing.c.heading_bins == 3
+    assert json.loads((out / "settings.json").read_text())["heading_bins"] == 3
+    old = ROOT / "docs" / "results" / "quadruped" / "runs" / "nl-seed1" / "policy.ini"
+    assert "heading" not in old.read_text()
+    sensing_old, _, _ = read_task_ini(old, load_robot())
+    assert sensing_old.c.heading_bins == 1 and sensing_old.c.heading_limit_rad == 0.0
+    assert sensing.key_count == 3 * sensing_old.key_count
