@@ -79,7 +79,12 @@ def robot():
 # with: the first three seeds whose greedy `trainer evaluate` walks forward
 # (seed 0's walks backward), not chosen by their SITL result.
 FIXTURES = ROOT / "tests" / "firmware" / "fixtures"
-WALK_POLICIES = tuple(sorted(FIXTURES.glob("nl-seed*/policy.nlp")))
+# nl-heading-seed2: a policy with the heading in its state (heading_bins 3,
+# the trainer's default since): `needsbot train quadruped --episodes 200
+# --seed 2 --heading-bins 3` on the branch that added the heading, before
+# the simulated IMU's chip noise floor (10/10, 0.105 m/s, 5.5 % sideways in
+# `trainer evaluate`), so the decisions compared include the heading's bin.
+WALK_POLICIES = tuple(sorted(FIXTURES.glob("nl-*/policy.nlp")))
 
 
 @pytest.fixture(scope="module")
