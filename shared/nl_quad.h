@@ -58,7 +58,9 @@ enum nl_quad_status {
     NL_QUAD_ELIMITS = -6,   /* joint lower_rad >= upper_rad */
     NL_QUAD_EREST = -7,     /* rest_rad outside [lower_rad, upper_rad] */
     NL_QUAD_ECHANNEL = -8,  /* servo channel used twice */
-    NL_QUAD_EREACH = -9     /* inverse kinematics: foot out of reach */
+    NL_QUAD_EREACH = -9,    /* inverse kinematics: foot out of reach */
+    NL_QUAD_ESTAND = -10    /* the rest pose does not stand: standing
+                               height (nl_quad_stand_height) not > 0 */
 };
 
 /* Message for a status code: static string, never NULL, names the
@@ -123,9 +125,12 @@ int nl_quad_robot_set(nl_quad_robot *r, const char *section, const char *key,
                       const char *value);
 
 /* Check a filled description: every key set, lengths and masses > 0,
- * lower_rad < upper_rad, rest within the limits, channels distinct.
+ * lower_rad < upper_rad, rest within the limits, channels distinct, and
+ * the rest pose standing on its feet (nl_quad_stand_height > 0: else the
+ * basic need's height term divides by zero or turns over).
  * Returns NL_QUAD_OK or the first problem (NL_QUAD_EMISSING,
- * NL_QUAD_EVALUE, NL_QUAD_ELIMITS, NL_QUAD_EREST, NL_QUAD_ECHANNEL); then
+ * NL_QUAD_EVALUE, NL_QUAD_ELIMITS, NL_QUAD_EREST, NL_QUAD_ECHANNEL,
+ * NL_QUAD_ESTAND: reported as [leg] hip_z_m); then
  * *section and *key (each may be NULL) point to static strings naming the
  * offending [section] and key, e.g. "joint.fl_knee", "lower_rad". */
 int nl_quad_robot_check(const nl_quad_robot *r, const char **section,
@@ -299,6 +304,22 @@ int nl_quad_primset_apply(const nl_quad_robot *r, const nl_quad_primset *p,
  * NL_QUAD_EINVAL.  Load the defaults of the set first, then the file. */
 int nl_quad_task_set(nl_quad_sense_cfg *c, nl_quad_primset *p,
                      const char *section, const char *key, const char *value);
+
+/* Check task settings (from a file or from code) against the rules of
+ * their keys: primitives set 0 or 1, ticks 1..2^20, step_rad and stride_m
+ * > 0, lift_m and push_m >= 0; sense goal_m, tilt_limit_rad and the
+ * *_max ranges > 0, 0 <= fall_ratio < 1, every *_bins 1..2^20, foot_lift
+ * 0 or 1, lift_threshold_m >= 0, and the bins' product (the state keys,
+ * nl_quad_key_count) within 64 bits.  NL_QUAD_OK, or NL_QUAD_EVALUE with
+ * *section ("primitives" / "sense"), *key (NULL when the bins' product is
+ * too large) and *rule (what the key takes, for the fix) naming the first
+ * problem, static strings; each pointer may be NULL.  NL_QUAD_EINVAL for
+ * NULL c or p.  The primitive set and the sensing accept exactly the
+ * settings this passes (nl_quad_primset_count > 0, nl_quad_key_count >
+ * 0). */
+int nl_quad_task_check(const nl_quad_sense_cfg *c, const nl_quad_primset *p,
+                       const char **section, const char **key,
+                       const char **rule);
 
 /* ---- Q-learning reward (spec section 3, quadruped) -------------------------- */
 

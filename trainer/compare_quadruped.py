@@ -85,7 +85,9 @@ def run_job(job: Dict[str, Any], out: Path) -> None:
     ``job`` = {"settings": the run's settings, "eval_episodes": N}."""
     from needsbot.trainer.evaluate import evaluate
 
-    tq.train(job["settings"], out, progress=False, plot=False)
+    if not tq.train(job["settings"], out, progress=False, plot=False)["complete"]:
+        # stopped early (a SIGINT reached the worker): never a finished run folder
+        raise RuntimeError("training stopped before its last episode (SIGINT in the worker)")
     if job["eval_episodes"] > 0:
         ev = evaluate(out / "policy.nlp", episodes=job["eval_episodes"], out=out / "eval",
                       gif=False, plot=False, progress=False)
@@ -115,13 +117,13 @@ def load_run(store: runner.RunStore, run: runner.Run) -> Dict[str, Any]:
 def reference_trot(episodes: int, max_ticks: int, seed_base: int = 0) -> Dict[str, Any]:
     """The hand-made open-loop trot run like an evaluation (50 Hz ticks)."""
     from needsbot.sim.quadruped.env import QuadrupedEnv
-    from needsbot.sim.quadruped.gaits import Trot
+    from needsbot.sim.quadruped.gaits import REFERENCE_TROT, Trot
     from needsbot.trainer import rollout
     from needsbot.trainer.evaluate import _stat
 
     # Up to the learners' time budget (max_ticks control ticks).
     env = QuadrupedEnv(action_ticks=1, max_actions=max_ticks)
-    trot = Trot(env.robot, freq_hz=3.0, stride_m=0.06, lift_m=0.025)
+    trot = Trot(env.robot, **REFERENCE_TROT)
     ev = rollout.evaluate(env, lambda obs, n: trot.targets(n * env.control_dt), episodes,
                           seed_base)
     env.close()
