@@ -239,16 +239,25 @@ static void update_heading(nl_ctl *c, const nl_ctl_raw *raw)
         c->cos_sum += cos(c->heading);
 }
 
-/* Progress along the start heading; see nl_ctl_sense. */
+/* Progress, along the start heading when the policy senses the heading
+ * (nl_quad_senses_heading); see nl_ctl_sense.  Without it the expressions
+ * are the ones every policy trained before the heading was trained with,
+ * term for term (the same doubles). */
 static void update_progress(nl_ctl *c)
 {
+    int along = nl_quad_senses_heading(c->sense);
     if (c->cfg.progress == NL_CTL_PROGRESS_RANGE && c->range_valid &&
-        !c->range_lost)
-        c->progress_m = ((double)c->range_start_mm - c->range_mm) / 1000.0 +
-                        ((double)c->range_mm / 1000.0 + c->robot->range_x_m) *
-                        (1.0 - cos(c->heading));
-    else
+        !c->range_lost) {
+        c->progress_m = ((double)c->range_start_mm - c->range_mm) / 1000.0;
+        if (along)
+            c->progress_m += ((double)c->range_mm / 1000.0 + c->robot->range_x_m) *
+                             (1.0 - cos(c->heading));
+    } else if (along) {
         c->progress_m = c->cfg.estimate_mps * c->cos_sum * c->dt;
+    } else {
+        c->progress_m = c->cfg.estimate_mps *
+                        (double)(c->ticks - 1 - c->episode_tick) * c->dt;
+    }
 }
 
 /* nl_quad_sense on what the controller knows now. */

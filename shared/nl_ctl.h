@@ -257,14 +257,18 @@ int nl_ctl_start(nl_ctl *c);
  * RUNNING: the filter's update over dt, the yaw (the filter's; with
  * mag_gain > 0 nl_heading_update of it and of the tilt-compensated heading
  * of a NEW magnetometer reading), the heading h = yaw - yaw_start
- * wrapped to -pi..pi, the progress along the start heading (range, once a
- * reading came in this run: the body centre's distance to the wall ahead
- * is (range + range_x_m) cos h for a wall square to the start heading, so
+ * wrapped to -pi..pi, the progress (range, once a reading came in this
+ * run: (start - now) / 1000; else the estimate: estimate_mps * ticks of
+ * the episode * dt), nl_quad_sense on attitude, heading, rates, accel,
+ * progress and the targets.  When the policy senses the heading
+ * (nl_quad_senses_heading: heading_bins > 1 or heading_limit_rad > 0) the
+ * progress is along the start heading (range: the body centre's distance
+ * to the wall ahead is (range + range_x_m) cos h for a wall square to the
+ * start heading, so
  * progress = (start - now) / 1000 + (now / 1000 + range_x_m) (1 - cos h),
  * which is (start - now) / 1000 exactly when h = 0; else the estimate:
  * estimate_mps * dt * the sum of cos h over the episode's ticks, which is
- * estimate_mps * ticks * dt exactly when h = 0), nl_quad_sense on attitude,
- * heading, rates, accel, progress and the targets; returns NL_CTL_DUE or
+ * estimate_mps * ticks * dt exactly when h = 0).  Returns NL_CTL_DUE or
  * NL_CTL_LIMIT when a primitive is due, NL_CTL_HOLD otherwise.  With no
  * episode open (after nl_ctl_end_episode) it goes on filtering and sensing:
  * the firmware watches the attitude so while it waits for the robot to be

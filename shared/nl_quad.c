@@ -440,7 +440,8 @@ int nl_quad_sense_default(nl_quad_sense_cfg *c, uint32_t set)
     c->progress_bins = 1;
     /* Off by default: a policy.ini written before the heading existed has
      * no heading keys and must read as the sensing it was trained with.
-     * The trainer's defaults switch it on (trainer/quadruped.py). */
+     * The trainer keeps it off too unless asked (--heading-bins,
+     * --heading-limit-rad): the committed results were made without it. */
     c->heading_bins = 1;
     c->heading_max_rad = 0.3;
     c->heading_limit_rad = 0.0;
@@ -466,6 +467,11 @@ static const struct task_key *task_bad_field(const nl_quad_sense_cfg *c,
 static int sense_cfg_ok(const nl_quad_sense_cfg *c)
 {
     return task_bad_field(c, NULL) == NULL;
+}
+
+int nl_quad_senses_heading(const nl_quad_sense_cfg *c)
+{
+    return c && (c->heading_bins > 1 || c->heading_limit_rad > 0.0);
 }
 
 /* Bin of v in n equal bins over [lo, hi]; outside -> the end bins. */

@@ -240,6 +240,13 @@ int nl_quad_sense_default(nl_quad_sense_cfg *c, uint32_t set);
 int nl_quad_sense(const nl_quad_robot *r, const nl_quad_sense_cfg *c,
                   const nl_quad_obs *o, double x[2], uint64_t *key);
 
+/* 1 when c senses the heading (heading_bins > 1 or heading_limit_rad > 0),
+ * else 0 (also for NULL): then the controller measures progress along the
+ * start heading (nl_ctl.h nl_ctl_sense); without it progress is the range
+ * difference as before the heading existed, so a policy trained without
+ * the heading decides exactly as it was trained. */
+int nl_quad_senses_heading(const nl_quad_sense_cfg *c);
+
 /* Number of distinct keys cfg can produce (product of the radices), 0 if it
  * does not fit in 64 bits or cfg is bad. */
 uint64_t nl_quad_key_count(const nl_quad_sense_cfg *c);

@@ -545,6 +545,7 @@ static void test_progress_along_the_start_heading(void **state)
     int k;
     (void)state;
     setup_rig(r);
+    r->sense.heading_bins = 3;       /* the policy senses the heading */
     assert_int_equal(init(r, NULL), NL_CTL_OK);
     level(&r->raw, 0, 0, 0);
     start_up(r);
@@ -569,6 +570,7 @@ static void test_progress_along_the_start_heading(void **state)
                 1e-15);
     /* the estimate counts the ticks along the start heading: sum cos h */
     setup_rig(r);
+    r->sense.heading_limit_rad = 0.5; /* senses it as a basic need */
     r->cfg.progress = NL_CTL_PROGRESS_ESTIMATE;
     r->cfg.estimate_mps = 0.1;
     assert_int_equal(init(r, NULL), NL_CTL_OK);
@@ -585,6 +587,44 @@ static void test_progress_along_the_start_heading(void **state)
     /* after 50 ticks at 90 deg/s the robot faces sideways (90 deg): an
      * estimate tick adds (almost) nothing */
     assert_near(r->ctl.heading, PI / 2, 1e-3);
+}
+
+/* A policy that does not sense the heading (heading_bins 1, no limit, the
+ * C defaults: every policy trained before the heading) gets the progress
+ * it was trained with, bit for bit, however far the robot turned. */
+static void test_progress_without_the_heading_as_before(void **state)
+{
+    rig *r = &R;
+    int k;
+    (void)state;
+    setup_rig(r);
+    assert_int_equal(nl_quad_senses_heading(&r->sense), 0);
+    assert_int_equal(init(r, NULL), NL_CTL_OK);
+    level(&r->raw, 0, 0, 0);
+    start_up(r);
+    r->raw.range = NL_CTL_RANGE_NEW;
+    r->raw.range_mm = 1500;
+    turn(r, 0, 1);
+    r->raw.range = NL_CTL_RANGE_NONE;
+    turn(r, 2 * TEN_DPS_COUNTS, 100);
+    assert_true(fabs(r->ctl.heading) > 0.3);
+    r->raw.range = NL_CTL_RANGE_NEW;
+    r->raw.range_mm = 1583;
+    turn(r, 0, 1);
+    assert_true(r->ctl.progress_m == (1500.0 - 1583.0) / 1000.0);
+    setup_rig(r);
+    r->cfg.progress = NL_CTL_PROGRESS_ESTIMATE;
+    r->cfg.estimate_mps = 0.1;
+    assert_int_equal(init(r, NULL), NL_CTL_OK);
+    level(&r->raw, 0, 0, 0);
+    start_up(r);
+    turn(r, 0, 1);
+    for (k = 1; k <= 50; k++) {
+        turn(r, 9 * TEN_DPS_COUNTS, 1);
+        assert_true(r->ctl.progress_m == 0.1 * (double)k * 0.02);
+    }
+    assert_near(r->ctl.heading, PI / 2, 1e-3);
+    assert_int_equal(nl_quad_senses_heading(NULL), 0);
 }
 
 static void test_heading_with_the_magnetometer(void **state)
@@ -642,6 +682,7 @@ int test_ctl_group(void)
         cmocka_unit_test(test_heading_integrates_the_z_rate),
         cmocka_unit_test(test_heading_bias_corrected),
         cmocka_unit_test(test_progress_along_the_start_heading),
+        cmocka_unit_test(test_progress_without_the_heading_as_before),
         cmocka_unit_test(test_heading_with_the_magnetometer),
     };
     return cmocka_run_group_tests_name("nl_ctl", tests, NULL, NULL);
