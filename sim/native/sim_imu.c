@@ -43,7 +43,7 @@ void sim_imu_sample(sim_imu *s, const double m[9], const double lin[3],
 {
     double a[3], w[3];
     int i;
-    if (s->has_prev)
+    if (s->mean_rate && s->has_prev)
         mean_rate(s->prev_m, m, s->dt, w);
     else
         for (i = 0; i < 3; i++)

@@ -29,6 +29,10 @@ typedef struct sim_imu {
     double dt;                 /* s between samples (one control tick) */
     double accel_lsb_per_g;    /* the configured ranges' sensitivities */
     double gyro_lsb_per_dps;
+    int mean_rate;             /* 1: the gyro is the tick's mean rate; 0
+                                  (the default: every committed result was
+                                  made with it): the instantaneous rate at
+                                  the tick's end (sim_imu_sample) */
     double prev_lin[3];        /* world base velocity at the last sample */
     double prev_m[9];          /* world-from-body rotation at the last sample */
     int has_prev;              /* prev_m is set (0 after sim_imu_reset) */
@@ -45,7 +49,8 @@ void sim_imu_reset(sim_imu *s, const double lin[3]);
  * world-from-body rotation matrix (getMatrixFromQuaternion); lin, ang: the
  * world base velocity (m/s) and angular velocity (rad/s).  accel =
  * R^T ((lin - prev_lin) / dt + (0, 0, gravity)), the tick's mean specific
- * force; gyro = the tick's mean rate too: the rotation vector of
+ * force; gyro = R^T ang, the instantaneous rate (mean_rate 0), or with
+ * mean_rate 1 the tick's mean rate too: the rotation vector of
  * R_prev^T R (the body's rotation over the tick, in the body frame)
  * divided by dt (R^T ang, the instantaneous rate, for the first sample
  * after a reset).  A MEMS gyro behind its low-pass filter reports about

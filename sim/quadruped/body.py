@@ -55,6 +55,7 @@ from needsbot.core.imu import sensitivities
 from needsbot.core.robot import Robot
 from needsbot.core.servo import OSC_HZ, PwmGrid, ServoCalibration
 from needsbot.sim._native import ffi, lib
+from needsbot.sim.quadruped import SIM_OPTIONS  # noqa: F401 (QuadrupedBody's options)
 from needsbot.sim.quadruped.bullet import bullet_client, pybullet, quiet_c_output
 from needsbot.sim.quadruped.robots import RobotDraw, RobotSpec, draw_rng
 from needsbot.sim.quadruped.urdf import write_urdf
@@ -64,11 +65,13 @@ GRAVITY = 9.81
 
 #: rms noise of a MEMS IMU behind its 44 Hz DLPF, on every sample: 300
 #: ug/sqrt(Hz) and 0.005 deg/s/sqrt(Hz) (MPU-6500, MPU-6050 product
-#: specifications).  Always there: a live chip's samples never repeat for
-#: long, and the firmware stops on ones that do (firmware/fw_safety.h); the
-#: standing robot, its feet anchored, is otherwise perfectly still.
+#: specifications).  Added with ``imu_noise_floor`` (QuadrupedBody): a live
+#: chip's samples never repeat for long, and the firmware stops on ones that
+#: do (firmware/fw_safety.h); the standing robot, its feet anchored
+#: (``stand_anchors``), is otherwise perfectly still.
 CHIP_ACCEL_NOISE_MPS2 = 300e-6 * 9.80665 * math.sqrt(44.0)
 CHIP_GYRO_NOISE_RADPS = math.radians(0.005) * math.sqrt(44.0)
+
 
 
 def vl53l0x_mm(range_m: float) -> int:
@@ -84,7 +87,8 @@ class QuadrupedBody:
                  fall_ratio: float = 0.5, imu_noise: float = 0.0, imu_bias: float = 0.0,
                  range_noise_m: float = 0.0, position_gain: float = 0.2,
                  accel_range_g: int = 4, gyro_range_dps: int = 500, osc_hz: float = OSC_HZ,
-                 robots: Optional[RobotSpec] = None):
+                 robots: Optional[RobotSpec] = None, stand_anchors: bool = False,
+                 gyro_mean_rate: bool = False, imu_noise_floor: bool = False):
         """
         robot, calibration: the robot description and the servo calibration
             the counts are read through.
@@ -93,8 +97,7 @@ class QuadrupedBody:
         goal_m: forward distance of success (m); the wall stands 0.5 m past it.
         fall_ratio: a fall below this fraction of the standing torso height.
         imu_noise: std of the Gaussian noise on every sample's rates (rad/s)
-            and accelerations (10x, m/s^2), beyond the chip's own
-            (CHIP_ACCEL_NOISE_MPS2, CHIP_GYRO_NOISE_RADPS, always added).
+            and accelerations (10x, m/s^2).
         imu_bias: std of a constant bias of the same, drawn per episode.
         range_noise_m: std of the range sensor's noise (m).
         position_gain: PyBullet position-control gain of the servos.
@@ -102,6 +105,23 @@ class QuadrupedBody:
             the counts are encoded for.
         osc_hz: the PCA9685's oscillator (its frame: robot.ini control_hz).
         robots: the robots to draw one of per episode (None: robot.ini's).
+
+        Three options of the heading's work (README.md, "Heading"), each off
+        by default: every committed result (the 20-seed comparison, the
+        robustness evaluation, the SITL fixtures nl-seed1..3, tests/vectors)
+        was made without them, and each changes every episode.
+        stand_anchors: the feet grip where they touch down (Bullet friction
+            anchors, urdf.py), and each reset drops the feet's contacts so
+            an episode does not inherit the anchors of the one before
+            (contact pairs in a fixed order).  Without it the standing robot
+            creeps round its vertical axis at 0.016 rad/s, which the
+            start-up gyro bias takes for the sensor's bias.
+        gyro_mean_rate: the simulated gyro reports the tick's mean rate,
+            not the instantaneous one at its end (sim_imu.h).
+        imu_noise_floor: a live chip's noise (CHIP_ACCEL_NOISE_MPS2,
+            CHIP_GYRO_NOISE_RADPS) on every sample, drawn from the
+            episode's RNG; with stand_anchors the firmware's frozen-data
+            check needs it (SITL).
         """
         if substeps < 1:
             raise ValueError("substeps must be >= 1")
@@ -115,6 +135,9 @@ class QuadrupedBody:
         self.imu_bias = float(imu_bias)
         self.range_noise_m = float(range_noise_m)
         self.position_gain = float(position_gain)
+        self.stand_anchors = bool(stand_anchors)
+        self.gyro_mean_rate = bool(gyro_mean_rate)
+        self.imu_noise_floor = bool(imu_noise_floor)
         r = robot
         self.control_dt = 1.0 / r.control_hz
         self.dt = self.control_dt / self.substeps
@@ -144,6 +167,7 @@ class QuadrupedBody:
         self._simu.dt = self.control_dt
         self._simu.accel_lsb_per_g = lsb_g
         self._simu.gyro_lsb_per_dps = lsb_dps
+        self._simu.mean_rate = 1 if self.gyro_mean_rate else 0
         self._noise6 = ffi.new("double[6]")
         self._zero8 = np.zeros(8)
         #: the chips' data of the last tick (nl_ctl_raw): MPU counts, range mm
@@ -166,10 +190,13 @@ class QuadrupedBody:
         r = self.robot
         p.resetSimulation()
         p.setGravity(0, 0, -GRAVITY)
-        # deterministicOverlappingPairs: the contact pairs in a fixed order,
-        # whatever order _drop_contacts re-adds them in.
-        p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0,
-                                    deterministicOverlappingPairs=1)
+        if self.stand_anchors:
+            # deterministicOverlappingPairs: the contact pairs in a fixed
+            # order, whatever order _drop_contacts re-adds them in.
+            p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0,
+                                        deterministicOverlappingPairs=1)
+        else:
+            p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0)
         lift = 0.0
         if draw is not None and draw.floor_bump_m > 0:
             self._plane = self._heightfield(draw)
@@ -178,11 +205,11 @@ class QuadrupedBody:
             plane = p.createCollisionShape(p.GEOM_PLANE)
             self._plane = p.createMultiBody(0, plane)
         p.changeDynamics(self._plane, -1, lateralFriction=1.0)
-        urdf_kw = {}
+        urdf_kw = {"friction_anchor": self.stand_anchors}
         if draw is not None:
-            urdf_kw = {"body_mass_kg": r.body_mass_kg * draw.mass_scale,
-                       "body_com": (draw.com_x_m, draw.com_y_m, 0.0),
-                       "foot_friction": r.foot_friction * draw.friction_scale}
+            urdf_kw.update(body_mass_kg=r.body_mass_kg * draw.mass_scale,
+                           body_com=(draw.com_x_m, draw.com_y_m, 0.0),
+                           foot_friction=r.foot_friction * draw.friction_scale)
         with tempfile.TemporaryDirectory(prefix="needsbot-urdf-") as d:
             self._body = p.loadURDF(write_urdf(r, d, **urdf_kw),
                                     [0, 0, self.stand_height + 0.003 + lift],
@@ -308,7 +335,8 @@ class QuadrupedBody:
         self._pending = []
         self._substep = 0
         self._p.restoreState(self._state)
-        self._drop_contacts()
+        if self.stand_anchors:
+            self._drop_contacts()
         for j in range(12):
             self._cmd[j] = self._rest[j]
         self._command_servos((1 << 12) - 1)
@@ -378,18 +406,25 @@ class QuadrupedBody:
 
     def _imu_noise(self):
         """This tick's IMU noise and bias as sim_imu_sample takes them
-        (accel m/s^2, gyro rad/s): the chip's own noise, plus imu_noise
-        and the episode's bias when set."""
+        (accel m/s^2, gyro rad/s): imu_noise and the episode's bias when
+        set, plus the chip's own noise with imu_noise_floor; NULL for none
+        (then no draw from the RNG: the episodes of the committed results)."""
         n = self._noise6
         if self.imu_noise > 0 or self.imu_bias > 0:
             noise = (self._rng.normal(0, self.imu_noise, 8) if self.imu_noise > 0
                      else np.zeros(8)) + self._bias
-        else:
+        elif self.imu_noise_floor:
             noise = self._zero8
-        chip = self._rng.standard_normal(6)
+        else:
+            return ffi.NULL
         for i in range(3):
-            n[i] = 10.0 * noise[5 + i] + CHIP_ACCEL_NOISE_MPS2 * chip[i]
-            n[3 + i] = noise[2 + i] + CHIP_GYRO_NOISE_RADPS * chip[3 + i]
+            n[i] = 10.0 * noise[5 + i]
+            n[3 + i] = noise[2 + i]
+        if self.imu_noise_floor:
+            chip = self._rng.standard_normal(6)
+            for i in range(3):
+                n[i] += CHIP_ACCEL_NOISE_MPS2 * chip[i]
+                n[3 + i] += CHIP_GYRO_NOISE_RADPS * chip[3 + i]
         return n
 
     def _range(self, pos, m) -> float:

@@ -91,7 +91,9 @@ class QuadrupedEnv(gym.Env):
                  pca9685_osc_hz: float = OSC_HZ,
                  sensing: Optional[Sensing] = None,
                  primitives: Optional[PrimitiveSet] = None,
-                 agent=None, render_size=(160, 120), robots=None):
+                 agent=None, render_size=(160, 120), robots=None,
+                 stand_anchors: bool = False, gyro_mean_rate: bool = False,
+                 imu_noise_floor: bool = False):
         """
         robot_ini: path of the robot description (default shared/robot.ini).
         render_mode: None (DIRECT), "human" (GUI) or "rgb_array".
@@ -123,6 +125,9 @@ class QuadrupedEnv(gym.Env):
         robots: the robots drawn per episode (a --robots spec string of
             sim/quadruped/robots.ini or a RobotSpec; None / "none":
             robot.ini's robot, unchanged).
+        stand_anchors, gyro_mean_rate, imu_noise_floor: the simulator
+            options of the heading's work (QuadrupedBody; SIM_OPTIONS), off
+            by default: the committed results were made without them.
         """
         super().__init__()
         if render_mode not in (None, "human", "rgb_array"):
@@ -150,7 +155,9 @@ class QuadrupedEnv(gym.Env):
                                   position_gain=position_gain, accel_range_g=accel_range_g,
                                   gyro_range_dps=gyro_range_dps, osc_hz=pca9685_osc_hz,
                                   robots=resolve_one(robots) if isinstance(robots, str)
-                                  else robots)
+                                  else robots, stand_anchors=stand_anchors,
+                                  gyro_mean_rate=gyro_mean_rate,
+                                  imu_noise_floor=imu_noise_floor)
         self.control_dt = self.body.control_dt
         self.stand_height = self.body.stand_height
         self.fall_height = self.body.fall_height

@@ -40,13 +40,15 @@ def _geom_pair(geom: str, xyz, rpy=(0.0, 0.0, 0.0), material: str = "") -> str:
 
 
 def urdf_text(robot: Robot, body_mass_kg: Optional[float] = None,
-              body_com=(0.0, 0.0, 0.0), foot_friction: Optional[float] = None) -> str:
+              body_com=(0.0, 0.0, 0.0), foot_friction: Optional[float] = None,
+              friction_anchor: bool = False) -> str:
     """URDF of the robot: a box body and per leg abduction link, thigh and
     shank (with a sphere foot), revolute joints in the project's order with
     robot.ini's limits, stall torque and speed.  A randomised robot
     (sim/quadruped/robots.py) passes its torso mass (kg), the torso's
     centre of mass in the body frame (m) and its foot friction; the
-    defaults are robot.ini's."""
+    defaults are robot.ini's.  friction_anchor: the feet grip where they
+    touched down (QuadrupedBody's stand_anchors, off by default)."""
     r = robot
     mass = r.body_mass_kg if body_mass_kg is None else float(body_mass_kg)
     friction = r.foot_friction if foot_friction is None else float(foot_friction)
@@ -92,8 +94,8 @@ def urdf_text(robot: Robot, body_mass_kg: Optional[float] = None,
                 # (measured over the start-up), which the start-up gyro
                 # bias then took for the sensor's bias and the heading
                 # drifted by (0.0005 rad/s with it).
-                '    <contact><lateral_friction value="%.6g"/><friction_anchor/></contact>\n'
-                % friction,
+                '    <contact><lateral_friction value="%.6g"/>%s</contact>\n'
+                % (friction, "<friction_anchor/>" if friction_anchor else ""),
                 _inertial(r.lower_mass_kg, (0, 0, -lo / 2), _cyl_inertia(r.lower_mass_kg, rad, lo)),
                 _geom_pair(f'<cylinder radius="{0.75 * rad:.6g}" length="{lo:.6g}"/>',
                            (0, 0, -lo / 2), material="leg"),

@@ -277,9 +277,11 @@ def test_heading_follows_the_true_yaw():
     while a leg-primitive trot turns it, and the standing robot does not
     creep round (which the start-up gyro bias would take for the sensor's
     bias: before the feet's friction anchors and the tick-mean gyro the
-    heading was 0.19 rad off after 7 s)."""
+    heading was 0.19 rad off after 7 s).  Both are opt-in simulator options
+    (off by default: the committed results were made without them)."""
     from needsbot.sim.quadruped.env import OBS_HEADING
-    env = QuadrupedEnv(action_ticks=4)   # the leg set's 80 ms primitives
+    env = QuadrupedEnv(action_ticks=4,   # the leg set's 80 ms primitives
+                       stand_anchors=True, gyro_mean_rate=True)
     obs, info = env.reset(seed=0)
     c = env.controller.c
     assert max(abs(v) for v in c.startup_bias) < 1e-3
@@ -304,3 +306,32 @@ def test_heading_follows_the_true_yaw():
     env.close()
     assert turned > 0.05, "the trot did not turn: the test would show nothing"
     assert err < 0.02, f"heading off the true yaw by {err:.3f} rad"
+
+
+def test_sim_options_off_by_default_as_before():
+    """The heading's simulator options are off by default, and with them off
+    an episode is the one the committed results were made on: the URDF has
+    no friction anchors, the gyro is the instantaneous rate and no chip
+    noise is drawn (the same counts as with imu_noise 0 before).  Each
+    option on changes the episode's IMU samples."""
+    from needsbot.sim.quadruped import SIM_OPTIONS
+    from needsbot.sim.quadruped.urdf import urdf_text
+    from needsbot.core.robot import load_robot
+    assert "friction_anchor" not in urdf_text(load_robot())
+    assert "friction_anchor" in urdf_text(load_robot(), friction_anchor=True)
+
+    def samples(**opt):
+        env = QuadrupedEnv(action_ticks=4, **opt)
+        assert all(getattr(env.body, k) == bool(opt.get(k, False)) for k in SIM_OPTIONS)
+        env.reset(seed=3)
+        out = []
+        for prim in (6, 7, 6, 7):
+            env.step(env.primitives.apply(prim, env.targets))
+            out.append(tuple(env.body.raw.imu))
+        env.close()
+        return out
+
+    base = samples()
+    assert samples(**{k: False for k in SIM_OPTIONS}) == base
+    for k in SIM_OPTIONS:
+        assert samples(**{k: True}) != base, k
