@@ -167,7 +167,7 @@ def _policy_task(policy: Path, settings: Optional[Path], seed: Optional[int],
     seed base of its evaluation episodes."""
     from needsbot.core.robot import load_robot
     from needsbot.core.task import read_task_ini
-    from needsbot.trainer.quadruped import Task, default_settings
+    from needsbot.trainer.quadruped import Task, default_settings, sim_options_ini
 
     from needsbot.core.nl import policy_info
     from needsbot.core.task import check_policy
@@ -183,7 +183,7 @@ def _policy_task(policy: Path, settings: Optional[Path], seed: Optional[int],
     seed = int(tr.get("seed", 0)) if seed is None else seed
     s = default_settings(algo=algo, primitives=prims.name, max_actions=max_actions,
                          servo_calibration=tr.get("servo_calibration", "default"),
-                         imu_noise=imu_noise, seed=seed)
+                         imu_noise=imu_noise, seed=seed, **sim_options_ini(tr))
     for k, v in prims.settings().items():
         if k in ("step_rad", "stride_m", "lift_m", "push_m"):
             s[k] = v

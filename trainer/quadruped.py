@@ -52,6 +52,7 @@ from needsbot.trainer import experiment as ex
 from needsbot.core.ctl import HOLD, LIMIT
 from needsbot.core.nl import NeedsAgent, NeedsParams, QAgent, QLParams
 from needsbot.core._nl import ffi, lib
+from needsbot.sim.quadruped import SIM_OPTIONS
 
 GOAL_M = 1.0
 MAX_ACTIONS = 1000
@@ -70,6 +71,20 @@ RUN_OPTIONS = (
                             "FILE:NAME"),
     ("checkpoint_every", int, 25, "save policy and CSV every this many episodes"),
 )
+# The simulator options of the heading's work (sim/quadruped/body.py
+# SIM_OPTIONS: QuadrupedBody's docstring says what each does), flags, off
+# by default: the committed 20-seed comparison, the robustness evaluation
+# and the SITL fixtures nl-seed1..3 were made without them, and each
+# changes every episode.  The heading's measured runs (README.md,
+# "Heading") had all three on.
+SIM_HELP = {
+    "stand_anchors": "feet grip where they touch down (Bullet friction anchors; contacts "
+                     "dropped at each reset): the standing robot no longer creeps round",
+    "gyro_mean_rate": "the simulated gyro reports each tick's mean rate, not the "
+                      "instantaneous one",
+    "imu_noise_floor": "a live IMU chip's noise on every sample (needed in SITL with "
+                       "--stand-anchors: the firmware stops on frozen samples)",
+}
 NL_OPTIONS = (
     ("r_max", float, 0.9, "maximum exploration probability r_max (spec 2 step 1)"),
     ("lambda", float, 0.2, "complexity decay lambda: compose with prob r lambda^(l-2)"),
@@ -93,13 +108,6 @@ SENSE_OPTIONS = ("tilt_limit_rad", "roll_bins", "roll_max_rad", "pitch_bins", "p
                  "rate_bins", "rate_max_rad_s", "height_bins", "foot_x_bins", "foot_x_max_m",
                  "foot_lift", "lift_threshold_m", "progress_bins", "fall_ratio",
                  "heading_bins", "heading_max_rad", "heading_limit_rad")
-#: the trainer's own sensing defaults where they differ from the C's
-#: (nl_quad_sense_default keeps the heading off, so that a policy.ini
-#: written before the heading existed reads as it was trained); written
-#: into settings.json and policy.ini, so a run resumes and a policy loads
-#: with what it was trained with.  Chosen by experiment: README.md,
-#: "Heading".
-SENSE_DEFAULTS: Dict[str, Any] = {"heading_bins": 3}
 PRIM_OPTIONS = ("step_rad", "stride_m", "lift_m", "push_m")
 _INT_SENSE = {"roll_bins", "pitch_bins", "rate_bins", "height_bins", "foot_x_bins",
               "foot_lift", "progress_bins", "heading_bins"}
@@ -122,6 +130,9 @@ def add_parameter_options(p: argparse.ArgumentParser) -> None:
     for dest, typ, default, help_ in RUN_OPTIONS:
         g.add_argument(_flag(dest), dest=dest, type=typ, default=default,
                        metavar=typ.__name__.upper(), help=f"{help_} (default: {default})")
+    for dest in SIM_OPTIONS:
+        g.add_argument(_flag(dest), dest=dest, action="store_true",
+                       help=SIM_HELP[dest] + " (default: off)")
     for title, opts in (("needs learning (spec 2)", NL_OPTIONS),
                         ("Q-learning (spec 3)", QL_OPTIONS)):
         g = p.add_argument_group(title)
@@ -131,10 +142,8 @@ def add_parameter_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("sensing and primitive set (default: the set's own, "
                              "see shared/nl_quad.h)")
     for dest in SENSE_OPTIONS:
-        default = SENSE_DEFAULTS.get(dest)
         g.add_argument(_flag(dest), dest=dest, type=int if dest in _INT_SENSE else float,
-                       default=default, help=f"nl_quad_sense_cfg.{dest}" +
-                       (f" (default: {default})" if default is not None else ""))
+                       default=None, help=f"nl_quad_sense_cfg.{dest}")
     for dest in PRIM_OPTIONS:
         g.add_argument(_flag(dest), dest=dest, type=float, default=None,
                        help=f"nl_quad_primset.{dest}")
@@ -162,6 +171,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 SETTING_KEYS = (["algo", "episodes", "seed", "primitives"] + [o[0] for o in RUN_OPTIONS]
+                + list(SIM_OPTIONS)
                 + [o[0] for o in NL_OPTIONS] + [o[0] for o in QL_OPTIONS]
                 + list(SENSE_OPTIONS) + list(PRIM_OPTIONS))
 
@@ -182,6 +192,24 @@ def default_settings(**over) -> Dict[str, Any]:
 
 def sense_overrides(s) -> Dict[str, Any]:
     return {k: s[k] for k in SENSE_OPTIONS if s.get(k) is not None}
+
+
+def sim_options(s) -> Dict[str, bool]:
+    """The simulator options of settings ``s`` (off where a settings.json
+    written before they existed has none)."""
+    return {k: bool(s.get(k, False)) for k in SIM_OPTIONS}
+
+
+def sim_options_ini(tr: Dict[str, str]) -> Dict[str, bool]:
+    """The simulator options a policy.ini [trainer] section records (0 or
+    1; a policy.ini written before they existed has none: off)."""
+    out = {}
+    for k in SIM_OPTIONS:
+        v = str(tr.get(k, "0")).strip().lower()
+        if v not in ("0", "1"):
+            raise ValueError(f"policy.ini [trainer] {k} = {v!r}: must be 0 or 1")
+        out[k] = v == "1"
+    return out
 
 
 def prim_overrides(s) -> Dict[str, Any]:
@@ -214,7 +242,7 @@ class Task:
                                 servo_calibration=calibration_path(s["servo_calibration"]),
                                 sensing=self.sensing, primitives=self.prims,
                                 agent=agent if s["algo"] == "nl" else None,
-                                robots=s.get("robots", "none"))
+                                robots=s.get("robots", "none"), **sim_options(s))
         self.robot = self.env.robot
 
     def close(self):
@@ -475,7 +503,8 @@ def _train(s, out: Path, progress: bool, resume: bool, plot: bool, stop) -> Dict
                    extra={"trainer": {"algo": s["algo"], "seed": s["seed"],
                                       "episodes": s["episodes"],
                                       "servo_calibration": s["servo_calibration"],
-                                      "robots": s.get("robots", "none")}})
+                                      "robots": s.get("robots", "none"),
+                                      **{k: int(v) for k, v in sim_options(s).items()}}})
     t0 = time.time()
     bar = ex.progress(s["episodes"], f"quadruped {s['algo']} seed {s['seed']}",
                       enabled=progress)

@@ -330,6 +330,11 @@ def main(argv=None) -> int:
     p.add_argument("--body", choices=("env", "standin"), default="env",
                    help="env: the PyBullet robot; standin: kinematics only")
     p.add_argument("--seed", type=int, default=0, help="env seed")
+    from needsbot.sim.quadruped import SIM_OPTIONS
+    for opt in SIM_OPTIONS:   # off by default, as in the trainer
+        p.add_argument("--" + opt.replace("_", "-"), dest=opt, action="store_true",
+                       help=f"env body: QuadrupedBody's {opt} (the trainer's option of the "
+                            f"name: give the policy's policy.ini [trainer] value)")
     p.add_argument("--range", dest="range_sensor", action="store_true",
                    help="emulate the VL53L0X even if the config's [bus] range_sensor is none")
     p.add_argument("--trace", default=None, help="CSV of the body's ground truth per tick")
@@ -358,7 +363,8 @@ def main(argv=None) -> int:
         print(f"bridge: {e}", file=sys.stderr)
         return 2
     if a.body == "env":
-        body = EnvBody(seed=a.seed, calibration=cal)
+        body = EnvBody(seed=a.seed, calibration=cal,
+                       **{opt: getattr(a, opt) for opt in SIM_OPTIONS})
     else:
         from needsbot.core.robot import load_robot
         body = StandInBody(load_robot().rest, calibration)
