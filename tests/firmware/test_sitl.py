@@ -24,7 +24,7 @@ from needsbot.core.servo import ServoCalibration
 from needsbot.sim.sitl.bridge import Bridge, EnvBody, StandInBody, run_firmware
 
 ROOT = Path(__file__).resolve().parents[2]
-FIRMWARE = ROOT / "build" / "firmware" / "host" / "needsbot"
+FIRMWARE = ROOT / "build" / "firmware" / "host" / "needsbotd"
 CAL = ROOT / "shared" / "servo_calibration.ini"
 
 
@@ -80,10 +80,15 @@ def robot():
 # (seed 0's walks backward), not chosen by their SITL result.
 FIXTURES = ROOT / "tests" / "firmware" / "fixtures"
 # nl-heading-seed2: a policy with the heading in its state (heading_bins 3,
-# the trainer's default since): `needsbot train quadruped --episodes 200
-# --seed 2 --heading-bins 3` on the branch that added the heading, before
-# the simulated IMU's chip noise floor (10/10, 0.105 m/s, 5.5 % sideways in
-# `trainer evaluate`), so the decisions compared include the heading's bin.
+# opt-in): `needsbot train quadruped --episodes 200 --seed 2 --heading-bins
+# 3` with the feet anchored and the mean-rate gyro (--stand-anchors
+# --gyro-mean-rate), on the branch that added the heading before the
+# simulated IMU's chip noise floor existed (10/10, 0.105 m/s, 5.5 %
+# sideways in `trainer evaluate`), so the decisions compared include the
+# heading's bin.  Its policy.ini [trainer] section switches the three
+# simulator options on for these tests: the noise floor too, since with
+# anchored feet the standing robot's samples repeat and the firmware's
+# frozen-data check stops the SITL start-up without it.
 WALK_POLICIES = tuple(sorted(FIXTURES.glob("nl-*/policy.nlp")))
 
 
@@ -228,7 +233,9 @@ def sitl_env_run(firmware, policy, tmp_path, actions, extra="", runner=(), seed=
                        f"[loop]\nbias_s = {ENV_BIAS_S!r}\n"
                        f"[safety]\nrest_hold_s = {ENV_REST_HOLD_S!r}\n" + extra)
     trace: list = []
-    body = EnvBody(seed=seed)   # the env's seed: its IMU's chip noise
+    # the env's seed (its IMU's chip noise with imu_noise_floor) and the
+    # simulator options the policy was trained with (its [trainer] section)
+    body = EnvBody(seed=seed, **policy_sim_options(policy))
     lead = round(ENV_REST_HOLD_S * 50) + round(ENV_BIAS_S * 50)   # start-up ticks
     res = run_firmware(firmware, cfg, body, ServoCalibration(CAL), range_addr=0x29,
                        trace=trace, extra_args=["--max-ticks", str(lead + actions * ticks_per_action),
@@ -270,6 +277,16 @@ def test_sitl_runs_trained_policy(firmware, trained, robot, tmp_path):
     assert dist > 0.5, f"the firmware did not walk the robot forward: {dist:.3f} m in 16 s"
 
 
+def policy_sim_options(policy: Path):
+    """The simulator options policy.ini's [trainer] section records (off for
+    one written before they existed)."""
+    from needsbot.core.robot import load_robot
+    from needsbot.core.task import read_task_ini
+    from needsbot.trainer.quadruped import sim_options_ini
+    _, _, extra = read_task_ini(policy.parent / "policy.ini", load_robot())
+    return sim_options_ini(extra.get("trainer", {}))
+
+
 def trainer_episode(policy: Path, max_actions: int = 300, env_seed: int = 0):
     """The trainer's own episode loop (needsbot.trainer.quadruped.run_episode,
     the settings of policy.ini, env seed 0, no noise), recording at every
@@ -277,7 +294,7 @@ def trainer_episode(policy: Path, max_actions: int = 300, env_seed: int = 0):
     (roll, pitch, rates, progress, heading) and the joint targets the counts it then
     wrote stand for (what the servos are sent, before their dead band)."""
     from needsbot.trainer.evaluate import load_agent
-    from needsbot.trainer.quadruped import Task, default_settings, run_episode
+    from needsbot.trainer.quadruped import Task, default_settings, run_episode, sim_options_ini
     from needsbot.core.robot import load_robot
     from needsbot.core.task import read_task_ini
     settings = policy.parent / "policy.ini"
@@ -286,7 +303,8 @@ def trainer_episode(policy: Path, max_actions: int = 300, env_seed: int = 0):
     tr = extra.get("trainer", {})
     s = default_settings(algo=algo, primitives=prims.name, max_actions=max_actions,
                          imu_noise=0.0, seed=0,
-                         servo_calibration=tr.get("servo_calibration", "default"))
+                         servo_calibration=tr.get("servo_calibration", "default"),
+                         **sim_options_ini(tr))
     s["ticks"] = prims.ticks
     for k, v in sensing.settings().items():   # the policy's sensing, not the
         if k in s:                            # trainer's defaults of today
@@ -399,7 +417,7 @@ def test_sitl_pi_binary_walks_like_the_host_binary(firmware, trained, tmp_path, 
     qemu-user on the PyBullet robot: the same log (attitude, progress, x,
     state keys, primitives, tick by tick) and the same distance as the host
     build, so the Pi runs the decisions the trainer made."""
-    binary = ROOT / "build" / "firmware" / arch / "needsbot"
+    binary = ROOT / "build" / "firmware" / arch / "needsbotd"
     assert binary.exists(), f"build it first: make firmware-{arch}"
     actions = 60
     runs = {}
