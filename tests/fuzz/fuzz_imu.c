@@ -54,8 +54,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                                         rates[i]);
         CHECK(k >= 1 && k <= 1000000u, "stale limit %u at %g Hz", k, rates[i]);
         CHECK(isfinite(m.gyro_bias[i]) && isfinite(m.accel_offset[i]) &&
-              m.accel_scale[i] >= 0.5 && m.accel_scale[i] <= 1.5,
+              m.accel_scale[i] >= 0.5 && m.accel_scale[i] <= 1.5 &&
+              m.mag_offset[i] >= -1000.0 && m.mag_offset[i] <= 1000.0,
               "calibration axis %d", i);
     }
+    CHECK(m.mag_gain >= 0.0 && m.mag_gain <= 10.0, "mag_gain %g", m.mag_gain);
     return 0;
 }

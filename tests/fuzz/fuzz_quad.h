@@ -26,8 +26,8 @@ static inline void fuzz_check_targets(const nl_quad_robot *r, const double t[12]
               "[%g, %g]", what, j, t[j], r->lower_rad[j], r->upper_rad[j]);
 }
 
-/* One observation near the rest pose (attitude, rates, progress drawn
- * from *rs, including far outside the bins' ranges): nl_quad_sense gives
+/* One observation near the rest pose (attitude, rates, progress, heading
+ * drawn from *rs, including far outside the bins' ranges): nl_quad_sense gives
  * x[0] in [0, 1], x[1] in [0, 1.5] and a key below nl_quad_key_count. */
 static inline void fuzz_check_sense(const nl_quad_robot *r,
                              const nl_quad_sense_cfg *c, const double t[12],
@@ -43,6 +43,7 @@ static inline void fuzz_check_sense(const nl_quad_robot *r,
     o.rate[0] = fuzz_uniform(rs, -40.0, 40.0);
     o.rate[1] = fuzz_uniform(rs, -40.0, 40.0);
     o.progress_m = fuzz_uniform(rs, -3.0, 3.0) * c->goal_m;
+    o.heading = fuzz_uniform(rs, -4.0, 4.0);
     memcpy(o.targets, t, sizeof o.targets);
     st = nl_quad_sense(r, c, &o, x, &key);
     CHECK(st == NL_QUAD_OK, "nl_quad_sense: %d", st);

@@ -66,6 +66,8 @@ static void check_same(const nl_quad_sense_cfg *a, const nl_quad_sense_cfg *b,
     SAME(a, b, rate_max_rad_s); SAME(a, b, height_bins);
     SAME(a, b, foot_x_bins); SAME(a, b, foot_x_max_m); SAME(a, b, foot_lift);
     SAME(a, b, lift_threshold_m); SAME(a, b, progress_bins);
+    SAME(a, b, heading_bins); SAME(a, b, heading_max_rad);
+    SAME(a, b, heading_limit_rad);
     SAME(p, q, set); SAME(p, q, ticks); SAME(p, q, step_rad);
     SAME(p, q, stride_m); SAME(p, q, lift_m); SAME(p, q, push_m);
 #undef SAME
