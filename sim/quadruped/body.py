@@ -52,6 +52,7 @@ from typing import Optional, Tuple
 import numpy as np
 
 from needsbot.core.imu import sensitivities
+from needsbot.core.mpu import GRAVITY as STANDARD_G   # 1 g (the chips' unit): NL_IMU_G
 from needsbot.core.robot import Robot
 from needsbot.core.servo import OSC_HZ, PwmGrid, ServoCalibration
 from needsbot.sim._native import ffi, lib
@@ -69,7 +70,7 @@ GRAVITY = 9.81
 #: chip's samples never repeat for long, and the firmware stops on ones that
 #: do (firmware/fw_safety.h); the standing robot, its feet anchored
 #: (``stand_anchors``), is otherwise perfectly still.
-CHIP_ACCEL_NOISE_MPS2 = 300e-6 * 9.80665 * math.sqrt(44.0)
+CHIP_ACCEL_NOISE_MPS2 = 300e-6 * STANDARD_G * math.sqrt(44.0)
 CHIP_GYRO_NOISE_RADPS = math.radians(0.005) * math.sqrt(44.0)
 
 
