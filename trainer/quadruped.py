@@ -71,12 +71,13 @@ RUN_OPTIONS = (
                             "FILE:NAME"),
     ("checkpoint_every", int, 25, "save policy and CSV every this many episodes"),
 )
-# The simulator options of the heading's work (sim/quadruped/body.py
-# SIM_OPTIONS: QuadrupedBody's docstring says what each does), flags, off
+# The simulator options of the heading's work (sim/quadruped/__init__.py
+# SIM_OPTIONS; QuadrupedBody's docstring says what each does), flags, off
 # by default: the committed 20-seed comparison, the robustness evaluation
 # and the SITL fixtures nl-seed1..3 were made without them, and each
 # changes every episode.  The heading's measured runs (README.md,
-# "Heading") had all three on.
+# "Heading") had the anchors and the mean-rate gyro on (the noise floor
+# came after them).
 SIM_HELP = {
     "stand_anchors": "feet grip where they touch down (Bullet friction anchors; contacts "
                      "dropped at each reset): the standing robot no longer creeps round",
