@@ -39,6 +39,8 @@ void nl_ctl_cfg_default(nl_ctl_cfg *c)
     c->progress = NL_CTL_PROGRESS_RANGE;
     /* The paper's measured needs-learning gait speed (section 4.1). */
     c->estimate_mps = 0.058;
+    for (i = 0; i < 3; i++)
+        c->mag_scale[i] = NL_AK8963_UT_PER_LSB;
 }
 
 static int cfg_ok(const nl_ctl_cfg *c)
@@ -51,11 +53,13 @@ static int cfg_ok(const nl_ctl_cfg *c)
         !(c->accel_lsb_per_g > 0.0) || !(c->gyro_lsb_per_dps > 0.0) ||
         !(c->osc_hz > 0.0) || !isfinite(c->osc_hz) ||
         c->progress > NL_CTL_PROGRESS_ESTIMATE ||
-        !isfinite(c->estimate_mps) || !isfinite(c->success_distance_m))
+        !isfinite(c->estimate_mps) || !isfinite(c->success_distance_m) ||
+        !(c->mag_gain >= 0.0) || !isfinite(c->mag_gain))
         return 0;
     for (i = 0; i < 3; i++)
         if (!isfinite(c->gyro_bias[i]) || !isfinite(c->accel_offset[i]) ||
-            !isfinite(c->accel_scale[i]))
+            !isfinite(c->accel_scale[i]) || !isfinite(c->mag_scale[i]) ||
+            !isfinite(c->mag_offset[i]))
             return 0;
     return 1;
 }
@@ -126,6 +130,7 @@ int nl_ctl_start(nl_ctl *c)
     memset(c->startup_bias, 0, sizeof c->startup_bias);
     nl_imu_bias_reset(&c->bias);
     nl_attitude_init(&c->att, c->cfg.attitude_kp, 0.0);
+    nl_heading_init(&c->hd);
     c->phase = NL_CTL_STARTING;
     c->ticks = 0;
     c->in_episode = 0;
@@ -159,6 +164,10 @@ static void begin(nl_ctl *c, uint64_t tick)
     c->episode_tick = tick;
     c->range_start_mm = c->range_mm;
     c->progress_m = 0.0;
+    c->yaw_start = c->yaw;
+    c->yaw_start_pending = c->cfg.mag_gain > 0.0 && !c->hd.started;
+    c->heading = 0.0;
+    c->cos_sum = 0.0;
 }
 
 static int startup_tick(nl_ctl *c, const nl_ctl_raw *raw)
@@ -181,6 +190,8 @@ static int startup_tick(nl_ctl *c, const nl_ctl_raw *raw)
                 c->startup_bias[i] = mean[i];
     }
     nl_attitude_init(&c->att, c->cfg.attitude_kp, 0.0);
+    nl_heading_init(&c->hd);
+    c->yaw = 0.0;
     c->phase = NL_CTL_RUNNING;
     c->range_valid = 0;
     begin(c, c->ticks);
@@ -200,14 +211,53 @@ static void take_range(nl_ctl *c, const nl_ctl_raw *raw)
     }
 }
 
+/* The heading error of this tick: the yaw (-pi..pi) minus the start
+ * heading, wrapped once into -pi..pi (the difference of two angles of
+ * -pi..pi lies in -2 pi..2 pi).  A tick after the episode's start tick
+ * adds cos h to the estimate's sum. */
+static void update_heading(nl_ctl *c, const nl_ctl_raw *raw)
+{
+    if (c->cfg.mag_gain > 0.0) {
+        int have = raw->mag_state == NL_CTL_MAG_NEW;
+        if (have) {
+            nl_imu_mag_from_counts(raw->mag, c->cfg.mag_scale,
+                                   c->cfg.mag_offset, c->mag);
+            c->mag_yaw = nl_imu_mag_heading(c->mag, c->att.roll, c->att.pitch);
+        }
+        nl_heading_update(&c->hd, c->att.yaw, have, c->mag_yaw,
+                          c->cfg.mag_gain, c->dt);
+        c->yaw = c->hd.yaw;
+    } else {
+        c->yaw = c->att.yaw;
+    }
+    if (c->yaw_start_pending) {
+        c->yaw_start = c->yaw;
+        c->yaw_start_pending = 0;
+    }
+    c->heading = nl_heading_wrap(c->yaw - c->yaw_start);
+    if (c->ticks - 1 > c->episode_tick)
+        c->cos_sum += cos(c->heading);
+}
+
+/* Progress, along the start heading when the policy senses the heading
+ * (nl_quad_senses_heading); see nl_ctl_sense.  Without it the expressions
+ * are the ones every policy trained before the heading was trained with,
+ * term for term (the same doubles). */
 static void update_progress(nl_ctl *c)
 {
+    int along = nl_quad_senses_heading(c->sense);
     if (c->cfg.progress == NL_CTL_PROGRESS_RANGE && c->range_valid &&
-        !c->range_lost)
+        !c->range_lost) {
         c->progress_m = ((double)c->range_start_mm - c->range_mm) / 1000.0;
-    else
+        if (along)
+            c->progress_m += ((double)c->range_mm / 1000.0 + c->robot->range_x_m) *
+                             (1.0 - cos(c->heading));
+    } else if (along) {
+        c->progress_m = c->cfg.estimate_mps * c->cos_sum * c->dt;
+    } else {
         c->progress_m = c->cfg.estimate_mps *
                         (double)(c->ticks - 1 - c->episode_tick) * c->dt;
+    }
 }
 
 /* nl_quad_sense on what the controller knows now. */
@@ -220,6 +270,7 @@ static void sense_obs(nl_ctl *c)
     memcpy(o->accel, c->accel, sizeof o->accel);
     o->progress_m = c->progress_m;
     memcpy(o->targets, c->targets, sizeof o->targets);
+    o->heading = c->heading;
     nl_quad_sense(c->robot, c->sense, o, c->x, &c->key);
 }
 
@@ -247,6 +298,7 @@ int nl_ctl_sense(nl_ctl *c, const nl_ctl_raw *raw)
     c->ticks++;
     decode(c, raw->imu);
     nl_attitude_update(&c->att, c->accel, c->gyro, c->dt);
+    update_heading(c, raw);
     take_range(c, raw);
     update_progress(c);
     sense_obs(c);
@@ -254,7 +306,8 @@ int nl_ctl_sense(nl_ctl *c, const nl_ctl_raw *raw)
 }
 
 int nl_ctl_sense_given(nl_ctl *c, double roll, double pitch,
-                       const double rate[3], double progress_m)
+                       const double rate[3], double heading,
+                       double progress_m)
 {
     if (!c || !rate || c->phase != NL_CTL_RUNNING)
         return NL_CTL_EINVAL;
@@ -262,6 +315,7 @@ int nl_ctl_sense_given(nl_ctl *c, double roll, double pitch,
     c->att.roll = roll;
     c->att.pitch = pitch;
     memcpy(c->att.rate, rate, sizeof c->att.rate);
+    c->heading = heading;
     c->progress_m = progress_m;
     sense_obs(c);
     return run_status(c);

@@ -438,6 +438,13 @@ int nl_quad_sense_default(nl_quad_sense_cfg *c, uint32_t set)
     /* Below half the leg set's lift height (0.025 m). */
     c->lift_threshold_m = 0.01;
     c->progress_bins = 1;
+    /* Off by default: a policy.ini written before the heading existed has
+     * no heading keys and must read as the sensing it was trained with.
+     * The trainer keeps it off too unless asked (--heading-bins,
+     * --heading-limit-rad): the committed results were made without it. */
+    c->heading_bins = 1;
+    c->heading_max_rad = 0.3;
+    c->heading_limit_rad = 0.0;
     if (set == NL_QUAD_SET_LEG) {
         /* The leg set's stance feet sit at front - k * push (k = 0..3), 4
          * distinct x values over the stride: 4 bins tell them apart. */
@@ -460,6 +467,11 @@ static const struct task_key *task_bad_field(const nl_quad_sense_cfg *c,
 static int sense_cfg_ok(const nl_quad_sense_cfg *c)
 {
     return task_bad_field(c, NULL) == NULL;
+}
+
+int nl_quad_senses_heading(const nl_quad_sense_cfg *c)
+{
+    return c && (c->heading_bins > 1 || c->heading_limit_rad > 0.0);
 }
 
 /* Bin of v in n equal bins over [lo, hi]; outside -> the end bins. */
@@ -494,6 +506,7 @@ static uint32_t key_radices(const nl_quad_sense_cfg *c, uint32_t rad[16])
         rad[n++] = c->foot_lift ? 2u : 1u;
     }
     rad[n++] = c->progress_bins;
+    rad[n++] = c->heading_bins;
     return n;
 }
 
@@ -531,6 +544,8 @@ int nl_quad_sense(const nl_quad_robot *r, const nl_quad_sense_cfg *c,
         tilt = acos(clip(ct, -1.0, 1.0));
         x[0] = clip(1.0 - tilt / c->tilt_limit_rad, 0.0, 1.0) *
                clip((h - hmin) / (h0 - hmin), 0.0, 1.0);
+        if (c->heading_limit_rad > 0.0)
+            x[0] *= clip(1.0 - fabs(o->heading) / c->heading_limit_rad, 0.0, 1.0);
         x[1] = clip(1.5 * o->progress_m / c->goal_m, 0.0, 1.5);
     }
     if (key) {
@@ -552,6 +567,8 @@ int nl_quad_sense(const nl_quad_robot *r, const nl_quad_sense_cfg *c,
             bins[n++] = (c->foot_lift && p[2] - p0[2] > c->lift_threshold_m) ? 1u : 0u;
         }
         bins[n++] = bin_of(o->progress_m, 0.0, c->goal_m, c->progress_bins);
+        bins[n++] = bin_of(o->heading, -c->heading_max_rad, c->heading_max_rad,
+                           c->heading_bins);
         key_radices(c, rad);
         for (i = 0; i < n; i++) {
             k += mul * bins[i];
@@ -704,6 +721,8 @@ static const task_key sense_keys[] = {
     SK(foot_lift, 1, 0.0, 1.0, 0, 0, "0 or 1"),
     SK(lift_threshold_m, 0, 0.0, HUGE_VAL, 0, 0, "a height >= 0 (m)"),
     BINS(progress_bins),
+    BINS(heading_bins), POS(heading_max_rad, "an angle > 0 (rad)"),
+    SK(heading_limit_rad, 0, 0.0, HUGE_VAL, 0, 0, "an angle >= 0 (rad), 0 = off"),
 };
 static const task_key prim_keys[] = {
     PK(set, 1, 0.0, 1.0, 0, 0, "0 (paper) or 1 (leg)"),

@@ -15,14 +15,16 @@ action             ``Box(12)`` float32: the joint targets (rad, project joint
                    limits, then sent on the PCA9685's 4096-step grid through
                    the servo calibration (0.0077 rad steps).  One ``step``
                    holds them for ``action_ticks`` control ticks of 20 ms.
-observation        ``Box(22)`` float64, :data:`OBS_FIELDS`: what the
+observation        ``Box(23)`` float64, :data:`OBS_FIELDS`: what the
                    controller senses after the step's last tick: roll,
                    pitch (Mahony filter on MPU counts, start-up gyro bias
                    removed), body rates and accelerations (specific force,
-                   as the accelerometer measures it), forward progress
-                   (start range minus range now), the 12 commanded targets,
-                   and the range reading (m, whole mm).  The first 21 values
-                   are the C struct ``nl_quad_obs`` (shared/nl_quad.h).
+                   as the accelerometer measures it), progress along the
+                   start heading (from the range and the heading), the 12
+                   commanded targets, the heading error (the filter's yaw
+                   since the episode start, rad, + = turned left) and the
+                   range reading (m, whole mm).  The first 22 values are
+                   the C struct ``nl_quad_obs`` (shared/nl_quad.h).
 reward             the paper's Q-learning reward: -0.1 per action, +100 per m
                    of progress, -200 for a fall (nl_quad_ql_reward); needs
                    learning ignores it.
@@ -61,13 +63,14 @@ from needsbot.sim.quadruped.body import QuadrupedBody
 from needsbot.sim.quadruped.robots import resolve_one
 
 OBS_FIELDS = ("roll", "pitch", "rate_x", "rate_y", "rate_z", "acc_x", "acc_y", "acc_z",
-              "progress") + tuple(f"target_{j}" for j in range(12)) + ("range",)
+              "progress") + tuple(f"target_{j}" for j in range(12)) + ("heading", "range")
 OBS_ROLL, OBS_PITCH = 0, 1
 OBS_RATE = slice(2, 5)
 OBS_ACC = slice(5, 8)
 OBS_PROGRESS = 8
 OBS_TARGETS = slice(9, 21)
-OBS_RANGE = 21
+OBS_HEADING = 21
+OBS_RANGE = 22
 assert N_SENSE == OBS_RANGE, "nl_quad_obs no longer matches OBS_FIELDS"
 
 
@@ -88,7 +91,9 @@ class QuadrupedEnv(gym.Env):
                  pca9685_osc_hz: float = OSC_HZ,
                  sensing: Optional[Sensing] = None,
                  primitives: Optional[PrimitiveSet] = None,
-                 agent=None, render_size=(160, 120), robots=None):
+                 agent=None, render_size=(160, 120), robots=None,
+                 stand_anchors: bool = False, gyro_mean_rate: bool = False,
+                 imu_noise_floor: bool = False):
         """
         robot_ini: path of the robot description (default shared/robot.ini).
         render_mode: None (DIRECT), "human" (GUI) or "rgb_array".
@@ -120,6 +125,9 @@ class QuadrupedEnv(gym.Env):
         robots: the robots drawn per episode (a --robots spec string of
             sim/quadruped/robots.ini or a RobotSpec; None / "none":
             robot.ini's robot, unchanged).
+        stand_anchors, gyro_mean_rate, imu_noise_floor: the simulator
+            options of the heading's work (QuadrupedBody; SIM_OPTIONS), off
+            by default: the committed results were made without them.
         """
         super().__init__()
         if render_mode not in (None, "human", "rgb_array"):
@@ -147,7 +155,9 @@ class QuadrupedEnv(gym.Env):
                                   position_gain=position_gain, accel_range_g=accel_range_g,
                                   gyro_range_dps=gyro_range_dps, osc_hz=pca9685_osc_hz,
                                   robots=resolve_one(robots) if isinstance(robots, str)
-                                  else robots)
+                                  else robots, stand_anchors=stand_anchors,
+                                  gyro_mean_rate=gyro_mean_rate,
+                                  imu_noise_floor=imu_noise_floor)
         self.control_dt = self.body.control_dt
         self.stand_height = self.body.stand_height
         self.fall_height = self.body.fall_height
@@ -174,6 +184,7 @@ class QuadrupedEnv(gym.Env):
         hi[OBS_ROLL] = hi[OBS_PITCH] = math.pi
         lo[OBS_TARGETS] = self._lower
         hi[OBS_TARGETS] = self._upper
+        lo[OBS_HEADING], hi[OBS_HEADING] = -math.pi, math.pi
         lo[OBS_RANGE], hi[OBS_RANGE] = 0.0, r.range_max_m
         self.observation_space = spaces.Box(lo, hi, dtype=np.float64)
         self._obs = np.zeros(len(OBS_FIELDS))

@@ -79,7 +79,17 @@ def robot():
 # with: the first three seeds whose greedy `trainer evaluate` walks forward
 # (seed 0's walks backward), not chosen by their SITL result.
 FIXTURES = ROOT / "tests" / "firmware" / "fixtures"
-WALK_POLICIES = tuple(sorted(FIXTURES.glob("nl-seed*/policy.nlp")))
+# nl-heading-seed2: a policy with the heading in its state (heading_bins 3,
+# opt-in): `needsbot train quadruped --episodes 200 --seed 2 --heading-bins
+# 3` with the feet anchored and the mean-rate gyro (--stand-anchors
+# --gyro-mean-rate), on the branch that added the heading before the
+# simulated IMU's chip noise floor existed (10/10, 0.105 m/s, 5.5 %
+# sideways in `trainer evaluate`), so the decisions compared include the
+# heading's bin.  Its policy.ini [trainer] section switches the three
+# simulator options on for these tests: the noise floor too, since with
+# anchored feet the standing robot's samples repeat and the firmware's
+# frozen-data check stops the SITL start-up without it.
+WALK_POLICIES = tuple(sorted(FIXTURES.glob("nl-*/policy.nlp")))
 
 
 @pytest.fixture(scope="module")
@@ -212,7 +222,7 @@ def test_bridge_rejects_other_protocol_version():
 ENV_REST_HOLD_S, ENV_BIAS_S = 0.5, 1.0
 
 
-def sitl_env_run(firmware, policy, tmp_path, actions, extra="", runner=()):
+def sitl_env_run(firmware, policy, tmp_path, actions, extra="", runner=(), seed=0):
     """The firmware on the PyBullet robot for `actions` primitives after
     its start-up (rest hold + gyro bias at rest, as the env's reset runs
     it); returns (result, bridge trace, firmware CSV rows, index of the
@@ -223,7 +233,9 @@ def sitl_env_run(firmware, policy, tmp_path, actions, extra="", runner=()):
                        f"[loop]\nbias_s = {ENV_BIAS_S!r}\n"
                        f"[safety]\nrest_hold_s = {ENV_REST_HOLD_S!r}\n" + extra)
     trace: list = []
-    body = EnvBody(seed=0)
+    # the env's seed (its IMU's chip noise with imu_noise_floor) and the
+    # simulator options the policy was trained with (its [trainer] section)
+    body = EnvBody(seed=seed, **policy_sim_options(policy))
     lead = round(ENV_REST_HOLD_S * 50) + round(ENV_BIAS_S * 50)   # start-up ticks
     res = run_firmware(firmware, cfg, body, ServoCalibration(CAL), range_addr=0x29,
                        trace=trace, extra_args=["--max-ticks", str(lead + actions * ticks_per_action),
@@ -265,14 +277,24 @@ def test_sitl_runs_trained_policy(firmware, trained, robot, tmp_path):
     assert dist > 0.5, f"the firmware did not walk the robot forward: {dist:.3f} m in 16 s"
 
 
-def trainer_episode(policy: Path, max_actions: int = 300):
+def policy_sim_options(policy: Path):
+    """The simulator options policy.ini's [trainer] section records (off for
+    one written before they existed)."""
+    from needsbot.core.robot import load_robot
+    from needsbot.core.task import read_task_ini
+    from needsbot.trainer.quadruped import sim_options_ini
+    _, _, extra = read_task_ini(policy.parent / "policy.ini", load_robot())
+    return sim_options_ini(extra.get("trainer", {}))
+
+
+def trainer_episode(policy: Path, max_actions: int = 300, env_seed: int = 0):
     """The trainer's own episode loop (needsbot.trainer.quadruped.run_episode,
     the settings of policy.ini, env seed 0, no noise), recording at every
     decision: the primitive, the state key, what the controller sensed
-    (roll, pitch, rates, progress) and the joint targets the counts it then
+    (roll, pitch, rates, progress, heading) and the joint targets the counts it then
     wrote stand for (what the servos are sent, before their dead band)."""
     from needsbot.trainer.evaluate import load_agent
-    from needsbot.trainer.quadruped import Task, default_settings, run_episode
+    from needsbot.trainer.quadruped import Task, default_settings, run_episode, sim_options_ini
     from needsbot.core.robot import load_robot
     from needsbot.core.task import read_task_ini
     settings = policy.parent / "policy.ini"
@@ -281,8 +303,12 @@ def trainer_episode(policy: Path, max_actions: int = 300):
     tr = extra.get("trainer", {})
     s = default_settings(algo=algo, primitives=prims.name, max_actions=max_actions,
                          imu_noise=0.0, seed=0,
-                         servo_calibration=tr.get("servo_calibration", "default"))
+                         servo_calibration=tr.get("servo_calibration", "default"),
+                         **sim_options_ini(tr))
     s["ticks"] = prims.ticks
+    for k, v in sensing.settings().items():   # the policy's sensing, not the
+        if k in s:                            # trainer's defaults of today
+            s[k] = v
     task = Task(s, agent)
     ctl, body = task.env.controller, task.env.body
     c = ctl.c
@@ -290,7 +316,7 @@ def trainer_episode(policy: Path, max_actions: int = 300):
     decide = ctl.decide
 
     def recording_decide():
-        obs = (c.obs.roll, c.obs.pitch, *c.obs.rate, c.obs.progress_m)
+        obs = (c.obs.roll, c.obs.pitch, *c.obs.rate, c.obs.progress_m, c.obs.heading)
         prim = decide()
         rec["prims"].append(int(prim))
         rec["keys"].append(int(c.key))
@@ -299,7 +325,7 @@ def trainer_episode(policy: Path, max_actions: int = 300):
         return prim
 
     ctl.decide = recording_decide
-    row = run_episode(task, agent, algo, env_seed=0)
+    row = run_episode(task, agent, algo, env_seed=env_seed)
     task.close()
     return rec, row
 
@@ -332,7 +358,10 @@ def test_sitl_walk_matches_evaluate(firmware, tmp_path):
         ticks = read_task_ticks(policy.parent / "policy.ini")
         t = actions * ticks / 50.0
         assert abs(t - e0["time_s"]) < 1e-6
-        res, trace, fw, first, dist = sitl_env_run(firmware, policy, out, actions)
+        # the same env seed as evaluate's episode (the chip noise of the
+        # simulated IMU is drawn from it)
+        seed = int(ev["seed_base"])
+        res, trace, fw, first, dist = sitl_env_run(firmware, policy, out, actions, seed=seed)
         fell = any(r["fell"] for r in trace[:first + actions * ticks + 1])
         summary[policy.parent.name] = {
             "evaluate": {"distance_m": e0["distance_m"], "time_s": e0["time_s"],
@@ -341,7 +370,7 @@ def test_sitl_walk_matches_evaluate(firmware, tmp_path):
             "distance_ratio": dist / e0["distance_m"]}
 
         # where a difference would come from, decision by decision
-        rec, _ = trainer_episode(policy)
+        rec, _ = trainer_episode(policy, env_seed=seed)
         assert len(rec["prims"]) == actions
         dec = [r for r in fw if r["decided"] == "1"][:actions]
         fw_prims = [int(r["prim"]) for r in dec]
@@ -420,11 +449,13 @@ def test_golden_trace_same_decisions(firmware, trained, tmp_path):
     assert n >= 50
     replay = tmp_path / "obs.csv"
     with open(replay, "w") as f:
-        f.write("roll,pitch,rate_x,rate_y,rate_z,progress_m\n")
+        f.write("roll,pitch,rate_x,rate_y,rate_z,progress_m,heading\n")
         for o in rec["obs"]:         # what the controller sensed at each decision
             f.write(",".join(repr(float(v)) for v in o) + "\n")
+    # success_distance_m: the trainer's episode ends on the simulator's
+    # truth; the firmware's own progress must not end it earlier
     cfg = write_config(tmp_path / "replay.ini", trained, settings,
-                       "[learn]\nepisode_actions = 1000\n")
+                       "[learn]\nepisode_actions = 1000\nsuccess_distance_m = 100\n")
     r = subprocess.run([str(firmware), "--config", str(cfg), "--replay", str(replay),
                         "--log-csv", str(tmp_path / "fw.csv")], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-2000:]
