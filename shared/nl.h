@@ -410,7 +410,9 @@ uint32_t nl_crc32(const void *data, size_t n);
  * Decode checks, in order: magic (NL_EMAGIC; a short prefix of it:
  * NL_ETRUNC), version (NL_EVERSION), kind (NL_EKIND), params (NL_EINVAL),
  * block size (NL_ECAPACITY), length (NL_ETRUNC), CRC (NL_ECRC), then the
- * structure (NL_EINVAL: consistent CRC but contents that do not fit). */
+ * structure (NL_EINVAL: consistent CRC but contents that do not fit,
+ * among them a table value, exploration probability or cap that is NaN or
+ * infinite). */
 
 /* Encode agent (an nl_agent* or nl_ql*, by kind) through write (called
  * with chunks of up to 512 bytes).  NL_OK, NL_EINVAL (NULL or unknown

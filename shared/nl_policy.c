@@ -16,6 +16,7 @@
  * checks the CRC, and only then reports a structure that does not fit
  * (NL_EINVAL), so a damaged file reads as NL_ECRC.
  */
+#include <math.h>
 #include <string.h>
 
 #include "nl_internal.h"
@@ -451,7 +452,8 @@ static void decode_needs(reader *r, nl_agent *a)
     a->cur_need = r_u32(r);
     a->start_key = r_u64(r);
     a->start_x = r_f64(r);
-    if (a->in_episode > 1u || a->has_cur > 1u || a->cur_len > a->p.len_max ||
+    if (!isfinite(a->cap) || !isfinite(a->r) || !isfinite(a->start_x) ||
+        a->in_episode > 1u || a->has_cur > 1u || a->cur_len > a->p.len_max ||
         a->cur_pos > a->cur_len || a->cur_need >= a->p.levels ||
         (a->cur_id != NL_BEHAVIOUR_NONE && a->cur_id >= n_ids)) {
         r->bad = 1;
@@ -504,7 +506,7 @@ static void decode_ql(reader *r, nl_ql *q)
     q->prev_action = r_u32(r);
     q->prev_key = r_u64(r);
     q->eps = r_f64(r);
-    if (q->in_episode > 1u || q->has_prev > 1u ||
+    if (!isfinite(q->eps) || q->in_episode > 1u || q->has_prev > 1u ||
         q->prev_action >= q->p.n_actions) {
         r->bad = 1;
         return;

@@ -12,6 +12,8 @@
  * Memory: 16 bytes per pool entry + 12 bytes per state slot, with
  * 2/3 slot per entry = 24 bytes per entry (NL_TABLE_SLOTS_NUM/DEN).
  */
+#include <math.h>
+
 #include "nl_internal.h"
 
 /* Fibonacci hashing constant, 2^64 / golden ratio (odd). */
@@ -257,9 +259,11 @@ int nl__table_validate(nl_table *t, uint32_t id_limit)
         }
         best = head;
         for (e = head; !(e & NL_TAIL_BIT); e = pool[e].next) {
+            /* A value that is no number would break the head-is-best
+             * order of every later update (nothing compares above NaN). */
             if (e >= t->count || (pool[e].behaviour & NL_ID_LIMIT) ||
-                pool[e].behaviour >= id_limit) {
-                ok = 0;   /* bad index, a second visit, or a bad id */
+                pool[e].behaviour >= id_limit || !isfinite(pool[e].value)) {
+                ok = 0;   /* bad index, a second visit, a bad id or value */
                 break;
             }
             pool[e].behaviour |= NL_ID_LIMIT;   /* visited */

@@ -348,6 +348,31 @@ static void test_consistent_but_invalid(void **state)
     m.data[m.len - 1u] = (unsigned char)(crc >> 24);
     assert_int_equal(decode(&m, 0, 0, &out), NL_EINVAL);
     free(m.data);
+    /* A value that is no number (found by the policy fuzzer: a NaN value
+     * in a needs table let learning put a worse entry at the head of its
+     * list, and the agent's next save did not load): NaN and -infinity in
+     * the pool entry's value (the 8 bytes before its action) refused. */
+    {
+        static const unsigned char not_finite[2][8] = {
+            {0, 0, 0, 0, 0, 0, 0xf8, 0x7f},   /* NaN */
+            {0, 0, 0, 0, 0, 0, 0xf0, 0xff},   /* -infinity */
+        };
+        int k;
+        for (k = 0; k < 2; k++) {
+            m = encode(NL_KIND_QL, q);
+            assert_int_equal(decode(&m, 0, 0, &out), NL_OK);
+            free(out);
+            out = NULL;
+            memcpy(m.data + m.len - 4u - 16u, not_finite[k], 8);
+            crc = nl_crc32(m.data, m.len - 4u);
+            m.data[m.len - 4u] = (unsigned char)crc;
+            m.data[m.len - 3u] = (unsigned char)(crc >> 8);
+            m.data[m.len - 2u] = (unsigned char)(crc >> 16);
+            m.data[m.len - 1u] = (unsigned char)(crc >> 24);
+            assert_int_equal(decode(&m, 0, 0, &out), NL_EINVAL);
+            free(m.data);
+        }
+    }
     free_agent(q);
 }
 
