@@ -45,6 +45,7 @@ const char *nl_quad_strerror(int status)
     case NL_QUAD_ECHANNEL: return "servo channel used by two joints: give every joint its own PCA9685 channel";
     case NL_QUAD_EREACH: return "foot position out of the leg's reach";
     case NL_QUAD_ESTAND: return "the rest pose does not stand: at rest_rad the feet (upper_m, lower_m, foot_radius_m below hip_z_m) must reach below the body centre (standing height > 0); fix: check the signs of hip_z_m and the rest angles";
+    case NL_QUAD_ESIZE: return "a leg longer than 10 m (upper_m + lower_m + foot_radius_m + |hip_z_m| + |abd_offset_m|); fix: give the lengths in metres";
     default: return "unknown nl_quad status code";
     }
 }
@@ -302,6 +303,11 @@ int nl_quad_robot_check(const nl_quad_robot *r, const char **section,
         return nl_ini_report(NL_QUAD_EVALUE, section, key, "servo", "deadband_rad");
     if (r->abd_offset_m < 0.0)
         return nl_ini_report(NL_QUAD_EVALUE, section, key, "leg", "abd_offset_m");
+    /* Lengths of 1e307 m are finite, but the sums of three legs' depths
+     * in the height estimate are not (found by the robot fuzzer). */
+    if (!(r->upper_m + r->lower_m + r->foot_radius_m + fabs(r->hip_z_m) +
+          fabs(r->abd_offset_m) <= NL_QUAD_LEG_MAX_M))
+        return nl_ini_report(NL_QUAD_ESIZE, section, key, "leg", "lower_m");
     /* Not > 0 also refuses NaN (and inf - inf of absurd lengths). */
     if (!(nl_quad_stand_height(r) > 0.0) || !isfinite(nl_quad_stand_height(r)))
         return nl_ini_report(NL_QUAD_ESTAND, section, key, "leg", "hip_z_m");

@@ -46,6 +46,13 @@ extern "C" {
 #define NL_QUAD_JOINTS 12
 /* Longest name or model string kept from robot.ini, including the NUL. */
 #define NL_QUAD_NAME_LEN 32
+/* Longest leg robot.ini may describe (m): upper_m + lower_m +
+ * foot_radius_m + |hip_z_m| + |abd_offset_m|.  A hobby quadruped's leg
+ * is about 0.15 m; 10 m leaves room for any robot this code drives and
+ * keeps every sum of leg lengths (heights, reaches) far from overflow. */
+#ifndef NL_QUAD_LEG_MAX_M
+#define NL_QUAD_LEG_MAX_M 10.0
+#endif
 
 /* Status codes: 0 or negative. */
 enum nl_quad_status {
@@ -59,8 +66,9 @@ enum nl_quad_status {
     NL_QUAD_EREST = -7,     /* rest_rad outside [lower_rad, upper_rad] */
     NL_QUAD_ECHANNEL = -8,  /* servo channel used twice */
     NL_QUAD_EREACH = -9,    /* inverse kinematics: foot out of reach */
-    NL_QUAD_ESTAND = -10    /* the rest pose does not stand: standing
+    NL_QUAD_ESTAND = -10,   /* the rest pose does not stand: standing
                                height (nl_quad_stand_height) not > 0 */
+    NL_QUAD_ESIZE = -11     /* a leg longer than NL_QUAD_LEG_MAX_M */
 };
 
 /* Message for a status code: static string, never NULL, names the

@@ -514,6 +514,16 @@ static void test_robot_must_stand(void **state)
     test_load_robot(&r);
     assert_true(nl_quad_stand_height(&r) > 0.0);
     assert_int_equal(nl_quad_robot_check(&r, &s, &k), NL_QUAD_OK);
+    /* A finite but absurd link (lower_m = 0.071e309, found by the robot
+     * fuzzer: the rest pose stands, a primitive's height estimate is
+     * infinite) is a leg longer than NL_QUAD_LEG_MAX_M; a 9 m leg is fine. */
+    r.lower_m = 0.071e309;
+    assert_int_equal(nl_quad_robot_check(&r, &s, &k), NL_QUAD_ESIZE);
+    assert_string_equal(k, "lower_m");
+    assert_non_null(strstr(nl_quad_strerror(NL_QUAD_ESIZE), "fix"));
+    r.lower_m = NL_QUAD_LEG_MAX_M - 1.0 - r.upper_m - r.foot_radius_m -
+                fabs(r.hip_z_m) - fabs(r.abd_offset_m);
+    assert_int_equal(nl_quad_robot_check(&r, &s, &k), NL_QUAD_OK);
 }
 
 /* A value far outside a narrow bin range (roll_max_rad = 1e-300: found by
