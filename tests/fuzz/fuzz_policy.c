@@ -21,10 +21,8 @@
  * as a crash and saves as crash-<sha1>.
  */
 #define _POSIX_C_SOURCE 200809L
-#include <stdint.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
+#define FUZZ_NAME "fuzz_policy"
+#include "fuzz.h"
 
 #include "nl.h"
 
@@ -51,16 +49,6 @@
                         NL_MAX_LEVELS * 8u + 4u * 8u + 4u * 4u)
 #define FUZZ_HDR_QL (FUZZ_HDR_FIXED + 2u * 4u + 3u * 8u + 4u)
 
-#define CHECK(cond, ...)                                                   \
-    do {                                                                   \
-        if (!(cond)) {                                                     \
-            fprintf(stderr, "fuzz_policy: check failed: %s (%s:%d): ",     \
-                    #cond, __FILE__, __LINE__);                            \
-            fprintf(stderr, __VA_ARGS__);                                  \
-            fputc('\n', stderr);                                           \
-            abort();                                                       \
-        }                                                                  \
-    } while (0)
 
 /* ---- in-memory read / write callbacks ------------------------------------- */
 
@@ -378,8 +366,6 @@ static void run_one(const uint8_t *data, size_t size, unsigned misalign,
     check_reencode(&d);
     free(d.mem);
 }
-
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {

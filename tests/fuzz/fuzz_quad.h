@@ -9,6 +9,25 @@
 #define FUZZ_QUAD_H
 
 #include "nl_quad.h"
+#include "fw_robot.h"
+
+/* The robot.ini the task and servo harnesses check against (they run
+ * from the repository root, as make runs them). */
+#ifndef FUZZ_ROBOT_INI
+#define FUZZ_ROBOT_INI "shared/robot.ini"
+#endif
+
+/* Load FUZZ_ROBOT_INI into *r, or exit 2 saying why (a harness started
+ * from elsewhere). */
+static inline void fuzz_load_shipped_robot(nl_quad_robot *r)
+{
+    char err[512];
+    if (fw_robot_load(r, FUZZ_ROBOT_INI, err, sizeof err) != 0) {
+        fprintf(stderr, "%s: %s (run from the repository root)\n", FUZZ_NAME,
+                err);
+        exit(2);
+    }
+}
 
 /* Primitives applied in a row from the rest pose. */
 #ifndef FUZZ_QUAD_STEPS

@@ -17,13 +17,11 @@
 #define _POSIX_C_SOURCE 200809L
 #define FUZZ_NAME "fuzz_servo"
 #include "fuzz.h"
+#include "fuzz_quad.h"
 
 #include "fw_config.h"
 #include "fw_robot.h"
 
-#ifndef FUZZ_ROBOT_INI
-#define FUZZ_ROBOT_INI "shared/robot.ini"
-#endif
 /* Target sets tried per accepted calibration. */
 #define FUZZ_SERVO_ROUNDS 8
 
@@ -31,13 +29,9 @@ static nl_quad_robot robot;
 
 int LLVMFuzzerInitialize(int *argc, char ***argv)
 {
-    char err[512];
     (void)argc;
     (void)argv;
-    if (fw_robot_load(&robot, FUZZ_ROBOT_INI, err, sizeof err) != 0) {
-        fprintf(stderr, "fuzz_servo: %s (run from the repository root)\n", err);
-        exit(2);
-    }
+    fuzz_load_shipped_robot(&robot);
     return 0;
 }
 

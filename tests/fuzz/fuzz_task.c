@@ -21,21 +21,13 @@
 
 /* The shipped robot, relative to the repository root (where make runs the
  * harness). */
-#ifndef FUZZ_ROBOT_INI
-#define FUZZ_ROBOT_INI "shared/robot.ini"
-#endif
-
 static nl_quad_robot robot;
 
 int LLVMFuzzerInitialize(int *argc, char ***argv)
 {
-    char err[512];
     (void)argc;
     (void)argv;
-    if (fw_robot_load(&robot, FUZZ_ROBOT_INI, err, sizeof err) != 0) {
-        fprintf(stderr, "fuzz_task: %s (run from the repository root)\n", err);
-        exit(2);
-    }
+    fuzz_load_shipped_robot(&robot);
     return 0;
 }
 

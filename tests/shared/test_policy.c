@@ -307,6 +307,16 @@ static void test_rejections(void **state)
     free_agent(a);
 }
 
+/* Recompute m's CRC-32 trailer over everything before it. */
+static void fix_crc(membuf *m)
+{
+    uint32_t crc = nl_crc32(m->data, m->len - 4u);
+    m->data[m->len - 4u] = (unsigned char)crc;
+    m->data[m->len - 3u] = (unsigned char)(crc >> 8);
+    m->data[m->len - 2u] = (unsigned char)(crc >> 16);
+    m->data[m->len - 1u] = (unsigned char)(crc >> 24);
+}
+
 /* A CRC-consistent file whose structure is wrong is refused too. */
 static void test_consistent_but_invalid(void **state)
 {
@@ -314,7 +324,6 @@ static void test_consistent_but_invalid(void **state)
     nl_ql *q;
     membuf m;
     void *out = NULL;
-    uint32_t crc;
     size_t off;
 
     (void)state;
@@ -329,11 +338,7 @@ static void test_consistent_but_invalid(void **state)
      * action to 7 (>= n_actions) and fix the CRC. */
     off = m.len - 4u - 8u;
     m.data[off] = 7;
-    crc = nl_crc32(m.data, m.len - 4u);
-    m.data[m.len - 4u] = (unsigned char)crc;
-    m.data[m.len - 3u] = (unsigned char)(crc >> 8);
-    m.data[m.len - 2u] = (unsigned char)(crc >> 16);
-    m.data[m.len - 1u] = (unsigned char)(crc >> 24);
+    fix_crc(&m);
     assert_int_equal(decode(&m, 0, 0, &out), NL_EINVAL);
     /* (verify reads header and CRC only, as nl.h says: this passes it) */
     assert_int_equal(verify(&m), NL_OK);
@@ -341,11 +346,7 @@ static void test_consistent_but_invalid(void **state)
      * not followed forever. */
     m.data[off] = 0;
     memset(m.data + m.len - 8u, 0, 4);
-    crc = nl_crc32(m.data, m.len - 4u);
-    m.data[m.len - 4u] = (unsigned char)crc;
-    m.data[m.len - 3u] = (unsigned char)(crc >> 8);
-    m.data[m.len - 2u] = (unsigned char)(crc >> 16);
-    m.data[m.len - 1u] = (unsigned char)(crc >> 24);
+    fix_crc(&m);
     assert_int_equal(decode(&m, 0, 0, &out), NL_EINVAL);
     free(m.data);
     /* A value that is no number (found by the policy fuzzer: a NaN value
@@ -364,11 +365,7 @@ static void test_consistent_but_invalid(void **state)
             free(out);
             out = NULL;
             memcpy(m.data + m.len - 4u - 16u, not_finite[k], 8);
-            crc = nl_crc32(m.data, m.len - 4u);
-            m.data[m.len - 4u] = (unsigned char)crc;
-            m.data[m.len - 3u] = (unsigned char)(crc >> 8);
-            m.data[m.len - 2u] = (unsigned char)(crc >> 16);
-            m.data[m.len - 1u] = (unsigned char)(crc >> 24);
+            fix_crc(&m);
             assert_int_equal(decode(&m, 0, 0, &out), NL_EINVAL);
             free(m.data);
         }
