@@ -7,13 +7,15 @@ package                   folder           job
 ========================  ===============  ==========================================
 ``needsbot.core``         needsbot/core/   the cffi binding of shared/ (the C core the
                                            firmware links) and its thin Python layer
+``needsbot.chips``        needsbot/chips/  the robot's chips as register models, once
+                                           (the tools' emulated bus, the SITL bridge)
 ``needsbot.sim``          sim/             cart-pole, the PyBullet quadruped, SITL
 ``needsbot.trainer``      trainer/         experiments: train, evaluate, compare, sweep
 ``needsbot.tools``        tools/           bring-up on the robot (smbus2)
 ``needsbot.shared``       shared/          the INI data files beside the C
 ========================  ===============  ==========================================
 
-Imports run one way: core <- sim <- trainer, and core <- tools.  The
+Imports run one way: core <- chips <- sim <- trainer, and chips <- tools.  The
 ``needsbot`` command (needsbot.cli) reaches every user-facing command.
 """
 from importlib import resources

@@ -1,7 +1,8 @@
 """needsbot.chips: the robot's chips as register models, once, for Python.
 
 * :class:`PCA9685` (needsbot.chips.pca9685): the servo PWM board;
-* :class:`MPU` (needsbot.chips.mpu): the MPU-6050 / 6500 / 9250 IMU;
+* :class:`MPU` (needsbot.chips.mpu): the MPU-6050 / 6500 / 9250 IMU, the
+  9250's AK8963 magnetometer behind it (needsbot.chips.ak8963);
 * :class:`VL53L0X` (needsbot.chips.vl53l0x): the range sensor;
 * :class:`Bus` (needsbot.chips.bus): devices by address, I2C transactions,
   the models' clock.
