@@ -12,7 +12,7 @@
 #   make results-baselines    the cart-pole comparison into docs/results/baselines/cartpole
 #                             (NL, QL through the runner; PPO 5 seeds; ~30 min on 2 free cores)
 #   make results-baselines-quadruped   the same on the quadruped (PPO both action modes,
-#                             5 seeds, PPO_QUAD_BUDGET ticks each; hours: see the README)
+#                             5 seeds, PPO_QUAD_BUDGET ticks each; ~20 min on 2 free cores)
 
 .PHONY: test-runner bench-runner test-baselines results-baselines
 
@@ -54,13 +54,14 @@ results-baselines: $(VENV)/.baselines
 	    --learner "PPO (SB3 defaults)=$(BASELINE_RUNS)/ppo-cartpole/runs:ppo"
 PPO_CARTPOLE_BUDGET ?= 100000
 
-# The quadruped comparison (the coordinator runs it on the final env): PPO on
-# both action modes, 5 seeds, beside the 20-seed needs-learning and
-# Q-learning runs of docs/results/quadruped.  PPO_QUAD_BUDGET control ticks
-# per seed: 1M ticks take about 15 CPU minutes a seed with the leg primitives
-# and 29 with the joint targets here, so the whole target about 2.2 hours on
-# 2 free cores (BASELINE_JOBS=2).
-PPO_QUAD_BUDGET ?= 1000000
+# The quadruped comparison (docs/results/baselines/quadruped): PPO on both
+# action modes, 5 seeds, beside the 20-seed needs-learning and Q-learning
+# runs of docs/results/quadruped.  PPO_QUAD_BUDGET control ticks per seed:
+# 300k, 1.6x the needs learner's 183k (its 200 episodes) and past PPO's 90%
+# point in both modes; measured here 146-168 CPU s a seed with the leg
+# primitives, 241-262 with the joint targets, so the target takes about 20
+# minutes on 2 free cores (BASELINE_JOBS=2).
+PPO_QUAD_BUDGET ?= 300000
 QUAD_RESULTS := docs/results/quadruped
 .PHONY: results-baselines-quadruped
 results-baselines-quadruped: $(VENV)/.baselines
