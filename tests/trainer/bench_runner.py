@@ -49,7 +49,10 @@ def _measure(backend, tmp: Path, tag: str, n: int, a) -> float:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--runs", type=int, default=6, help="measured runs per figure")
+    # 20, not fewer: with 6 runs (3 waves of 2) the last wave's uneven
+    # runs cost 2 workers 7% here (1.74x against 1.87x, one quiet run each);
+    # a 20-seed compare is 40 runs.
+    p.add_argument("--runs", type=int, default=20, help="measured runs per figure")
     p.add_argument("--repeats", type=int, default=2,
                    help="interleaved repetitions of the four figures (the best is kept)")
     p.add_argument("--episodes", type=int, default=3, help="training episodes per run")
