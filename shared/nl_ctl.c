@@ -235,7 +235,9 @@ static void update_heading(nl_ctl *c, const nl_ctl_raw *raw)
         c->yaw_start_pending = 0;
     }
     c->heading = nl_heading_wrap(c->yaw - c->yaw_start);
-    if (c->ticks - 1 > c->episode_tick)
+    /* Only progress along the start heading reads the sum: no cosine a
+     * tick for the policies that do not sense the heading. */
+    if (c->ticks - 1 > c->episode_tick && nl_quad_senses_heading(c->sense))
         c->cos_sum += cos(c->heading);
 }
 

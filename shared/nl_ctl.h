@@ -193,7 +193,9 @@ typedef struct nl_ctl {
                                        yaw_start (+ = turned left) */
     double cos_sum;                 /* sum of cos(heading) over the episode's
                                        ticks since its start (the estimate's
-                                       ticks along the start heading) */
+                                       ticks along the start heading; kept
+                                       for a policy that senses the
+                                       heading only) */
 
     /* progress */
     int32_t range_lost;             /* the sensor failed (sticky) */
