@@ -373,6 +373,38 @@ static void test_consistent_but_invalid(void **state)
     free_agent(q);
 }
 
+/* The needs agent's exploration cap and probability, read right after
+ * its RNG state (header 132 bytes: magic, version, kind, the params of
+ * w_params, payload_bytes; then the RNG's 16): NaN or infinite there is
+ * refused like a table value (nothing compares above NaN). */
+static void test_needs_state_not_finite_refused(void **state)
+{
+    static const unsigned char nan_bits[8] = {0, 0, 0, 0, 0, 0, 0xf8, 0x7f};
+    static const unsigned char inf_bits[8] = {0, 0, 0, 0, 0, 0, 0xf0, 0x7f};
+    const size_t cap_at = 132u + 16u, r_at = cap_at + 8u;
+    nl_params p = small_params();
+    nl_agent *a = new_agent(&p, 5);
+    membuf m;
+    void *out = NULL;
+
+    (void)state;
+    train(a, 3);
+    m = encode(NL_KIND_NEEDS, a);
+    assert_int_equal(decode(&m, NL_KIND_NEEDS, 0, &out), NL_OK);
+    free(out);
+    out = NULL;
+    memcpy(m.data + cap_at, nan_bits, 8);
+    fix_crc(&m);
+    assert_int_equal(decode(&m, NL_KIND_NEEDS, 0, &out), NL_EINVAL);
+    free(m.data);
+    m = encode(NL_KIND_NEEDS, a);
+    memcpy(m.data + r_at, inf_bits, 8);
+    fix_crc(&m);
+    assert_int_equal(decode(&m, NL_KIND_NEEDS, 0, &out), NL_EINVAL);
+    free(m.data);
+    free_agent(a);
+}
+
 static void test_crc32_check_value(void **state)
 {
     (void)state;
@@ -565,6 +597,7 @@ int test_policy_group(void)
         cmocka_unit_test(test_ql_round_trip),
         cmocka_unit_test(test_rejections),
         cmocka_unit_test(test_consistent_but_invalid),
+        cmocka_unit_test(test_needs_state_not_finite_refused),
         cmocka_unit_test(test_crc32_check_value),
         cmocka_unit_test(test_files_atomic_and_bak),
         cmocka_unit_test(test_save_keeps_last_good_bak),
