@@ -3,13 +3,18 @@
 # (shared/nl_quad.c) is tested with the rest of shared/ (mk/shared.mk).
 #
 #   make train            set up, build, train needs learning on the quadruped
-#                         (default primitive set) into runs/<timestamp>/, then
-#                         evaluate it (speed, drift, falls, plot, GIF)
+#                         (the gait primitive set, a robot drawn from
+#                         robots.ini [robot.random] per episode) into
+#                         runs/<timestamp>/, then evaluate it on robot.ini's
+#                         robot (speed, drift, falls, plot, GIF) and over the
+#                         robustness set of robots beside the open-loop trot
 #   make test-quadruped   pytest of the env, the URDF and the trainer commands
 #   make bench-quadruped  env + agent step vs bare PyBullet, reset time
 #
-# Overridable: TRAIN_EPISODES (200), TRAIN_SEED (1), TRAIN_PRIMITIVES (leg),
-# TRAIN_ALGO (nl), EVAL_EPISODES (20), RUN_DIR (runs/<timestamp>).
+# Overridable: TRAIN_EPISODES (200), TRAIN_SEED (1), TRAIN_PRIMITIVES (gait),
+# TRAIN_ROBOTS (random; none = robot.ini's robot only), TRAIN_ALGO (nl),
+# EVAL_EPISODES (20), ROBUST_EPISODES (10; 0 skips the robustness table),
+# RUN_DIR (runs/<timestamp>).
 
 .PHONY: train test-quadruped bench-quadruped
 
@@ -22,9 +27,11 @@ TRAIN_EPISODES ?= 200
 # behaviours whose greedy gait stalls or walks backward; seed 1 is the
 # first that walks forward (0.099 m/s).  Every seed is in the results.
 TRAIN_SEED ?= 1
-TRAIN_PRIMITIVES ?= leg
+TRAIN_PRIMITIVES ?= gait
+TRAIN_ROBOTS ?= random
 TRAIN_ALGO ?= nl
 EVAL_EPISODES ?= 20
+ROBUST_EPISODES ?= 10
 # One time stamp per make run (:=), however often RUN_DIR is expanded.
 TRAIN_STAMP := $(shell date +%Y%m%d-%H%M%S)
 RUN_DIR ?= runs/$(TRAIN_STAMP)
@@ -33,13 +40,18 @@ train:
 	@bash scripts/setup.sh train
 	@$(MAKE) --no-print-directory -s pyenv
 	@echo "make train: needsbot train quadruped --algo $(TRAIN_ALGO) --episodes $(TRAIN_EPISODES)" \
-	  "--seed $(TRAIN_SEED) --primitives $(TRAIN_PRIMITIVES) --out $(RUN_DIR)"
+	  "--seed $(TRAIN_SEED) --primitives $(TRAIN_PRIMITIVES) --robots $(TRAIN_ROBOTS) --out $(RUN_DIR)"
 	@$(VENV)/bin/needsbot train quadruped --algo $(TRAIN_ALGO) --episodes $(TRAIN_EPISODES) \
-	  --seed $(TRAIN_SEED) --primitives $(TRAIN_PRIMITIVES) --out $(RUN_DIR)
+	  --seed $(TRAIN_SEED) --primitives $(TRAIN_PRIMITIVES) --robots $(TRAIN_ROBOTS) --out $(RUN_DIR)
 	@echo "make train: needsbot evaluate $(RUN_DIR)/policy.nlp --episodes $(EVAL_EPISODES)"
 	@$(VENV)/bin/needsbot evaluate $(RUN_DIR)/policy.nlp --episodes $(EVAL_EPISODES) \
 	  --out $(RUN_DIR)
-	@echo "make train: policy, episodes.csv, training.png, trajectory.png, gait.gif in $(RUN_DIR)/"
+	@if [ "$(ROBUST_EPISODES)" != 0 ]; then \
+	  echo "make train: needsbot evaluate $(RUN_DIR)/policy.nlp --robots robustness --episodes $(ROBUST_EPISODES)"; \
+	  $(VENV)/bin/needsbot evaluate $(RUN_DIR)/policy.nlp --robots robustness \
+	    --episodes $(ROBUST_EPISODES) --out $(RUN_DIR)/robustness; fi
+	@echo "make train: policy, episodes.csv, training.png, trajectory.png, gait.gif in $(RUN_DIR)/," \
+	  "the robustness table in $(RUN_DIR)/robustness/robustness.md"
 
 test-quadruped: $(VENV)/.built
 	$(PY) -m pytest tests/sim/test_quad_robot.py tests/sim/test_quad_env.py tests/sim/test_quad_robots.py \

@@ -136,6 +136,7 @@ int nl_ctl_start(nl_ctl *c)
     c->in_episode = 0;
     c->hold_left = 0;
     c->prim = -1;
+    c->prim_tick = 0;
     return NL_CTL_OK;
 }
 
@@ -161,6 +162,7 @@ static void begin(nl_ctl *c, uint64_t tick)
     c->in_episode = 1;
     c->actions = 0;
     c->hold_left = 0;
+    c->prim_tick = 0;
     c->episode_tick = tick;
     c->range_start_mm = c->range_mm;
     c->progress_m = 0.0;
@@ -280,6 +282,14 @@ static int run_status(nl_ctl *c)
 {
     if (c->hold_left > 0) {
         c->hold_left--;
+        if (c->prim_tick > 0) {
+            /* A moving primitive: this tick's targets (the sensing above
+             * saw the last tick's, as the servos did). */
+            c->prim_tick++;
+            nl_quad_primset_at(c->robot, c->prims, (uint32_t)c->prim,
+                               c->prim_start, c->prim_tick, c->targets);
+            command(c);
+        }
         return NL_CTL_HOLD;
     }
     if ((c->cfg.episode_actions && c->actions >= c->cfg.episode_actions) ||
@@ -339,11 +349,15 @@ static void started(nl_ctl *c, int32_t prim, uint32_t ticks)
 
 int nl_ctl_apply(nl_ctl *c, uint32_t prim)
 {
-    if (!nl_ctl_due(c) ||
-        nl_quad_primset_apply(c->robot, c->prims, prim, c->targets,
-                              c->targets) != NL_QUAD_OK)
+    int moves;
+    if (!nl_ctl_due(c) || prim >= nl_quad_primset_count(c->prims))
         return NL_CTL_EINVAL;
+    moves = nl_quad_primset_moves(c->prims);
+    memcpy(c->prim_start, c->targets, sizeof c->prim_start);
+    nl_quad_primset_at(c->robot, c->prims, prim, c->prim_start,
+                       moves ? 1u : c->prims->ticks, c->targets);
     started(c, (int32_t)prim, c->prims->ticks);
+    c->prim_tick = moves ? 1u : 0u;
     return NL_CTL_OK;
 }
 
@@ -369,6 +383,7 @@ int nl_ctl_set_targets(nl_ctl *c, const double t[NL_QUAD_JOINTS],
     for (j = 0; j < NL_QUAD_JOINTS; j++)
         c->targets[j] = t[j] != t[j] ? c->robot->rest_rad[j] : t[j];
     nl_quad_clamp(c->robot, c->targets);
+    c->prim_tick = 0;
     if (ticks > 0)
         started(c, -1, ticks);
     else

@@ -227,6 +227,10 @@ typedef struct nl_ctl {
                                        next running tick (or at this one,
                                        after it was sensed) */
     int32_t prim;                   /* the last primitive started, -1 none */
+    uint32_t prim_tick;             /* a moving primitive (nl_quad_primset_
+                                       moves): its tick now, 1 .. ticks; 0
+                                       when no primitive moves the targets */
+    double prim_start[NL_QUAD_JOINTS]; /* its start targets (rad) */
 } nl_ctl;
 
 /* Set up a controller: copies cfg, keeps the pointers (the caller keeps
@@ -299,7 +303,10 @@ int32_t nl_ctl_decide(nl_ctl *c);
 /* At a due tick: primitive prim (chosen outside, e.g. by a Q-learner)
  * turns the targets into new ones (nl_quad_primset_apply: within the joint
  * limits), their counts are computed, and it holds for the set's ticks
- * (this one included); the episode's action count goes up.  0, or
+ * (this one included); the episode's action count goes up.  A set whose
+ * primitives move (the gait set) gets this tick's targets of the primitive
+ * now (nl_quad_primset_at, tick 1) and each later tick's at that tick's
+ * nl_ctl_sense / nl_ctl_sense_given, after its sensing.  0, or
  * NL_CTL_EINVAL (prim out of the set, nothing due). */
 int nl_ctl_apply(nl_ctl *c, uint32_t prim);
 
@@ -308,7 +315,8 @@ int nl_ctl_apply(nl_ctl *c, uint32_t prim);
  * tick, as an action held for ticks ticks (the Gymnasium env's step; the
  * action count goes up, prim becomes -1).  ticks = 0: a pose outside any
  * action (the firmware's rest pose after a stop), at any time after
- * nl_ctl_init.  0 or NL_CTL_EINVAL. */
+ * nl_ctl_init.  Either way a moving primitive stops moving the targets.
+ * 0 or NL_CTL_EINVAL. */
 int nl_ctl_set_targets(nl_ctl *c, const double t[NL_QUAD_JOINTS],
                        uint32_t ticks);
 

@@ -422,7 +422,7 @@ void nl_quad_clamp(const nl_quad_robot *r, double t[12])
 
 int nl_quad_sense_default(nl_quad_sense_cfg *c, uint32_t set)
 {
-    if (!c || set > NL_QUAD_SET_LEG)
+    if (!c || set > NL_QUAD_SET_GAIT)
         return NL_QUAD_EINVAL;
     memset(c, 0, sizeof *c);
     c->goal_m = 1.0;
@@ -456,6 +456,22 @@ int nl_quad_sense_default(nl_quad_sense_cfg *c, uint32_t set)
          * distinct x values over the stride: 4 bins tell them apart. */
         c->foot_x_bins = 4;
         c->foot_lift = 1;
+    } else if (set == NL_QUAD_SET_GAIT) {
+        /* The gait set's feet are where the trot's phase put them: 2 bins
+         * (behind or ahead of rest) tell which pair is ahead, and with it
+         * which pair swings next.  What is left to decide is the steering,
+         * so the key has the heading error in 5 bins over +-0.25 rad
+         * (straight within +-0.05 rad = 2.9 deg, a little or a lot off to
+         * either side), and the basic need falls with it, to 0 at 0.3 rad
+         * off the start heading.  Measured (seeds 1 and 2, 200 episodes
+         * across robots.ini [robot.random], greedy over 5 robots of the
+         * robustness set), seeds 1-3: 100% success, no fall, 0.13-0.21
+         * m/s, final sideways offsets 4-34%; with 3 bins over +-0.15 rad,
+         * seed 2 turned more (28-54% against 5-20%), seed 3 as much. */
+        c->foot_x_bins = 2;
+        c->heading_bins = 5;
+        c->heading_max_rad = 0.25;
+        c->heading_limit_rad = 0.3;
     } else {
         /* The paper set moves single joints; its posture does not fit a
          * key, so the key sees how far it has crouched instead. */
@@ -592,7 +608,7 @@ int nl_quad_sense(const nl_quad_robot *r, const nl_quad_sense_cfg *c,
 
 int nl_quad_primset_default(nl_quad_primset *p, uint32_t set)
 {
-    if (!p || set > NL_QUAD_SET_LEG)
+    if (!p || set > NL_QUAD_SET_GAIT)
         return NL_QUAD_EINVAL;
     memset(p, 0, sizeof *p);
     p->set = set;
@@ -601,6 +617,10 @@ int nl_quad_primset_default(nl_quad_primset *p, uint32_t set)
      * Measured (needs learning, 200 episodes, seed 0, greedy evaluation):
      * 3 ticks 0.086 m/s, 4 ticks 0.116 m/s, 5 ticks 0.089 m/s. */
     p->ticks = set == NL_QUAD_SET_PAPER ? 1u : 4u;
+    /* Gait: a half-cycle of 8 ticks = 160 ms, a 3.1 Hz trot, about the
+     * open-loop reference trot's 3 Hz (sim/quadruped/gaits.py). */
+    if (set == NL_QUAD_SET_GAIT)
+        p->ticks = 8u;
     /* 0.1 rad per tick = 5 rad/s, about half the servo's speed. */
     p->step_rad = 0.1;
     p->stride_m = 0.06;
@@ -618,7 +638,16 @@ uint32_t nl_quad_primset_count(const nl_quad_primset *p)
 {
     if (!p || !primset_ok(p))
         return 0;
-    return p->set == NL_QUAD_SET_PAPER ? PAPER_COUNT : (uint32_t)NL_QUAD_LEG_COUNT;
+    switch (p->set) {
+    case NL_QUAD_SET_PAPER: return PAPER_COUNT;
+    case NL_QUAD_SET_LEG: return (uint32_t)NL_QUAD_LEG_COUNT;
+    default: return (uint32_t)NL_QUAD_GAIT_COUNT;
+    }
+}
+
+int nl_quad_primset_moves(const nl_quad_primset *p)
+{
+    return p && primset_ok(p) && p->set == NL_QUAD_SET_GAIT;
 }
 
 /* Bit mask of the legs a step primitive swings (bit l = leg l). */
@@ -673,23 +702,84 @@ static void apply_leg(const nl_quad_robot *r, const nl_quad_primset *p,
     memcpy(out, tmp, sizeof tmp);
 }
 
-int nl_quad_primset_apply(const nl_quad_robot *r, const nl_quad_primset *p,
-                          uint32_t prim, const double cur[12], double out[12])
+/* Mean foot x of legs a and b, relative to their rest feet, at targets q. */
+static double pair_x(const nl_quad_robot *r, const double q[12], uint32_t a,
+                     uint32_t b)
 {
-    if (!r || !p || !cur || !out || prim >= nl_quad_primset_count(p))
+    double pa[3], pb[3], ra[3], rb[3];
+    nl_quad_foot_position(r, a, q + 3 * a, pa);
+    nl_quad_foot_position(r, b, q + 3 * b, pb);
+    nl_quad_foot_position(r, a, r->rest_rad + 3 * a, ra);
+    nl_quad_foot_position(r, b, r->rest_rad + 3 * b, rb);
+    return 0.5 * ((pa[0] - ra[0]) + (pb[0] - rb[0]));
+}
+
+/* Gait set (nl_quad_primset_at): one half-cycle of the trot. */
+static void gait_at(const nl_quad_robot *r, const nl_quad_primset *p,
+                    uint32_t prim, const double start[12], uint32_t tick,
+                    double out[12])
+{
+    /* Legs fl 0, fr 1, rl 2, rr 3; pair A = fl + rr, pair B = fr + rl.
+     * The pair further back swings; A on a tie (1 um: the IK's round-off
+     * at rest is far below it). */
+    uint32_t swing = pair_x(r, start, 1, 2) < pair_x(r, start, 0, 3) - 1e-6 ?
+                     (1u << 1) | (1u << 2) : (1u << 0) | (1u << 3);
+    double s = (double)tick / (double)p->ticks, tmp[12];
+    uint32_t l;
+    memcpy(tmp, start, sizeof tmp);
+    for (l = 0; l < NL_QUAD_LEGS; l++) {
+        /* Legs 0 and 2 are on the left (y > 0). */
+        int left = l == 0 || l == 2;
+        double half = 0.5 * p->stride_m, p0[3], ps[3], pt[3], q[3], end;
+        if ((prim == NL_QUAD_GAIT_LEFT && left) ||
+            (prim == NL_QUAD_GAIT_RIGHT && !left))
+            half *= 0.5;
+        nl_quad_foot_position(r, l, r->rest_rad + 3 * l, p0);
+        nl_quad_foot_position(r, l, start + 3 * l, ps);
+        end = swing & (1u << l) ? p0[0] + half : p0[0] - half;
+        pt[0] = ps[0] + s * (end - ps[0]);
+        pt[1] = p0[1];
+        pt[2] = p0[2];
+        if (swing & (1u << l))
+            pt[2] += p->lift_m * sin(NLQ_PI * s);
+        if (nl_quad_leg_ik(r, l, pt, q) == NL_QUAD_OK) {
+            tmp[3 * l] = q[0];
+            tmp[3 * l + 1] = q[1];
+            tmp[3 * l + 2] = q[2];
+        } /* unreachable: keep the leg's start targets */
+    }
+    memcpy(out, tmp, sizeof tmp);
+}
+
+int nl_quad_primset_at(const nl_quad_robot *r, const nl_quad_primset *p,
+                       uint32_t prim, const double start[12], uint32_t tick,
+                       double out[12])
+{
+    if (!r || !p || !start || !out || prim >= nl_quad_primset_count(p) ||
+        tick == 0 || tick > p->ticks)
         return NL_QUAD_EINVAL;
     if (p->set == NL_QUAD_SET_PAPER) {
         uint32_t j, v = prim;
         for (j = 0; j < NL_QUAD_JOINTS; j++) {
             double step = ((double)(v % 3u) - 1.0) * p->step_rad;
-            out[j] = cur[j] + step;
+            out[j] = start[j] + step;
             v /= 3u;
         }
+    } else if (p->set == NL_QUAD_SET_LEG) {
+        apply_leg(r, p, prim, start, out);
     } else {
-        apply_leg(r, p, prim, cur, out);
+        gait_at(r, p, prim, start, tick, out);
     }
     nl_quad_clamp(r, out);
     return NL_QUAD_OK;
+}
+
+int nl_quad_primset_apply(const nl_quad_robot *r, const nl_quad_primset *p,
+                          uint32_t prim, const double cur[12], double out[12])
+{
+    if (!p)
+        return NL_QUAD_EINVAL;
+    return nl_quad_primset_at(r, p, prim, cur, p->ticks, out);
 }
 
 /* ---- policy.ini key table ------------------------------------------------------ */
@@ -731,7 +821,7 @@ static const task_key sense_keys[] = {
     SK(heading_limit_rad, 0, 0.0, HUGE_VAL, 0, 0, "an angle >= 0 (rad), 0 = off"),
 };
 static const task_key prim_keys[] = {
-    PK(set, 1, 0.0, 1.0, 0, 0, "0 (paper) or 1 (leg)"),
+    PK(set, 1, 0.0, 2.0, 0, 0, "0 (paper), 1 (leg) or 2 (gait)"),
     PK(ticks, 1, 1.0, TASK_BINS_MAX, 0, 0, "a whole number of ticks, 1..1048576"),
     PK(step_rad, 0, 0.0, HUGE_VAL, 1, 0, "an angle > 0 (rad)"),
     PK(stride_m, 0, 0.0, HUGE_VAL, 1, 0, "a distance > 0 (m)"),

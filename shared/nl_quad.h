@@ -21,7 +21,9 @@
  *   4. Primitive sets: (primitive id, current targets) -> new targets,
  *      clamped to the joint limits.  NL_QUAD_SET_PAPER is the paper's set
  *      (each of the 12 motors -d, 0 or +d: 3^12 primitives);
- *      NL_QUAD_SET_LEG is a leg-level set whose compositions are gaits.
+ *      NL_QUAD_SET_LEG is a leg-level set whose compositions are gaits;
+ *      NL_QUAD_SET_GAIT a set of phase-locked trot half-cycles whose
+ *      primitives only steer and pace a trot (targets moved every tick).
  *   5. The task and policy settings (sensing bins, primitive-set
  *      parameters) as an INI key table too (nl_quad_task_set), so the
  *      trainer can write them beside a policy and the firmware can rebuild
@@ -263,6 +265,7 @@ uint64_t nl_quad_key_count(const nl_quad_sense_cfg *c);
 
 #define NL_QUAD_SET_PAPER 0u
 #define NL_QUAD_SET_LEG 1u
+#define NL_QUAD_SET_GAIT 2u
 
 /* Leg-set primitive ids (NL_QUAD_SET_LEG, 8 primitives). */
 enum nl_quad_leg_prim {
@@ -277,15 +280,43 @@ enum nl_quad_leg_prim {
     NL_QUAD_LEG_COUNT = 8
 };
 
+/* Gait-set primitive ids (NL_QUAD_SET_GAIT, 3 primitives): phase-locked
+ * trot half-cycles.  Each one moves a diagonal pair through a swing and the
+ * other pair through a stance, tick by tick over the set's ticks, as the
+ * open-loop trot does (sim/quadruped/gaits.py); the primitive only chooses
+ * the stride of each side, that is, the steering.  Which pair swings is not
+ * chosen: it is the pair whose feet are further back where the primitive
+ * starts (the fl + rr pair on a tie, as at rest), so the pairs alternate by
+ * themselves and no composition can break the trot's rhythm.
+ * Why these three: a needs learner executes its composed behaviours open
+ * loop and prefers the longest one that made progress (spec 2 steps 5-9),
+ * so every primitive in a composition must keep walking.  Measured (needs
+ * learning, seed 1, trained on robot.ini's robot, greedy on its nominal
+ * robot): with a half-stride trot and a stand added (5 primitives) the
+ * gaits walked 0.03-0.14 m/s over five settings, mostly at half stride or
+ * standing; with these three 0.16-0.17 m/s.  The open-loop trot at these
+ * settings walks 0.23 m/s. */
+enum nl_quad_gait_prim {
+    NL_QUAD_GAIT_TROT = 0,     /* full stride (stride_m) both sides */
+    NL_QUAD_GAIT_LEFT = 1,     /* left legs half stride, right full: turns
+                                  left (+ yaw) */
+    NL_QUAD_GAIT_RIGHT = 2,    /* right legs half stride, left full */
+    NL_QUAD_GAIT_COUNT = 3
+};
+
 /* A primitive set and its parameters (policy.ini [primitives]). */
 typedef struct nl_quad_primset {
-    uint32_t set;             /* set: NL_QUAD_SET_PAPER (0) or _LEG (1) */
+    uint32_t set;             /* set: NL_QUAD_SET_PAPER (0), _LEG (1) or
+                                 _GAIT (2) */
     uint32_t ticks;           /* ticks: control ticks (1 / control_hz) each
-                                 primitive's targets are held (paper 1, leg 4) */
+                                 primitive lasts (paper 1, leg 4, gait 8);
+                                 paper and leg hold their targets, gait
+                                 moves them every tick */
     double step_rad;          /* step_rad: paper set's d (0.1 rad) */
-    double stride_m;          /* stride_m: leg set, foot travel front to back
-                                 end of the stride (0.06 m) */
-    double lift_m;            /* lift_m: leg set, swing foot height (0.025 m) */
+    double stride_m;          /* stride_m: leg and gait sets, foot travel
+                                 front to back end of the stride (0.06 m) */
+    double lift_m;            /* lift_m: leg and gait sets, swing foot
+                                 height (0.025 m) */
     double push_m;            /* push_m: leg set, backward push of the planted
                                  feet per step (stride / 3 = 0.02 m: a crawl's
                                  three stance steps cover one stride) */
@@ -294,12 +325,17 @@ typedef struct nl_quad_primset {
 /* Defaults of a set (values above).  NL_QUAD_OK or NL_QUAD_EINVAL. */
 int nl_quad_primset_default(nl_quad_primset *p, uint32_t set);
 
-/* Primitive count: 3^12 = 531441 (paper), NL_QUAD_LEG_COUNT (leg); 0 for a
- * bad set. */
+/* Primitive count: 3^12 = 531441 (paper), NL_QUAD_LEG_COUNT (leg),
+ * NL_QUAD_GAIT_COUNT (gait); 0 for a bad set. */
 uint32_t nl_quad_primset_count(const nl_quad_primset *p);
 
+/* 1 when the set's primitives move the targets during their ticks (gait),
+ * 0 when they set them once and hold them (paper, leg) or p is bad. */
+int nl_quad_primset_moves(const nl_quad_primset *p);
+
 /* Apply primitive `prim` to the current targets cur[0..11] -> out[0..11]
- * (cur and out may alias), clamped to the joint limits.
+ * (cur and out may alias), clamped to the joint limits: the targets at the
+ * primitive's end (nl_quad_primset_at at tick p->ticks).
  * Paper set: digit j of prim in base 3 (joint j, least significant first)
  * is 0: -step_rad, 1: hold, 2: +step_rad.
  * Leg set: feet planned in each leg's body-frame x/z around its rest foot
@@ -309,6 +345,21 @@ uint32_t nl_quad_primset_count(const nl_quad_primset *p);
  * NL_QUAD_OK, NL_QUAD_EINVAL (bad set, prim >= count, NULL). */
 int nl_quad_primset_apply(const nl_quad_robot *r, const nl_quad_primset *p,
                           uint32_t prim, const double cur[12], double out[12]);
+
+/* The targets at tick `tick` (1 .. p->ticks) of primitive `prim` started
+ * from the targets start[0..11] -> out[0..11] (they may alias), clamped to
+ * the joint limits.  Paper and leg sets: the same at every tick
+ * (nl_quad_primset_apply).  Gait set, with s = tick / ticks and each leg's
+ * rest foot (x0, y0, z0), the side's stride d (stride_m, or stride_m / 2
+ * on the side a turn slows) and the foot's x at start xs: a swing foot at
+ * x = xs + s (x0 + d/2 - xs), z = z0 + lift_m sin(pi s); a stance foot at
+ * x = xs + s (x0 - d/2 - xs), z = z0; y = y0; a foot the leg cannot reach
+ * keeps its start targets.
+ * NL_QUAD_OK, NL_QUAD_EINVAL (bad set, prim >= count, tick 0 or > ticks,
+ * NULL). */
+int nl_quad_primset_at(const nl_quad_robot *r, const nl_quad_primset *p,
+                       uint32_t prim, const double start[12], uint32_t tick,
+                       double out[12]);
 
 /* ---- 5. task settings as INI keys (policy.ini) ----------------------------- */
 
@@ -321,7 +372,7 @@ int nl_quad_task_set(nl_quad_sense_cfg *c, nl_quad_primset *p,
                      const char *section, const char *key, const char *value);
 
 /* Check task settings (from a file or from code) against the rules of
- * their keys: primitives set 0 or 1, ticks 1..2^20, step_rad and stride_m
+ * their keys: primitives set 0, 1 or 2, ticks 1..2^20, step_rad and stride_m
  * > 0, lift_m and push_m >= 0; sense goal_m, tilt_limit_rad and the
  * *_max ranges > 0, 0 <= fall_ratio < 1, every *_bins 1..2^20, foot_lift
  * 0 or 1, lift_threshold_m >= 0, and the bins' product (the state keys,

@@ -57,6 +57,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="learners to run, comma-separated (nl, ql)")
     p.add_argument("--eval-episodes", type=int, default=5,
                    help="greedy evaluation episodes per trained policy")
+    p.add_argument("--eval-robots", type=ex.csv_list(str, name="robots"), default=[],
+                   help="also evaluate each policy greedily on these robots of "
+                        "sim/quadruped/robots.ini (comma-separated, e.g. bumpy), "
+                        "--eval-episodes each, with the learners' paired difference in "
+                        "falls per seed")
     p.add_argument("--out", type=str, required=True, help="output directory")
     p.add_argument("--runs", type=str, default=None,
                    help="folder of the run folders (default: OUT/runs)")
@@ -81,8 +86,10 @@ JOB = "needsbot.trainer.compare_quadruped:run_job"
 
 
 def run_job(job: Dict[str, Any], out: Path) -> None:
-    """One training run and its greedy evaluation (in a runner worker):
-    ``job`` = {"settings": the run's settings, "eval_episodes": N}."""
+    """One training run and its greedy evaluations (in a runner worker):
+    ``job`` = {"settings": the run's settings, "eval_episodes": N,
+    "eval_robots": names}: on robot.ini's robot into ``eval/``, on each
+    named robot into ``eval-NAME/``."""
     from needsbot.trainer.evaluate import evaluate
 
     if not tq.train(job["settings"], out, progress=False, plot=False)["complete"]:
@@ -93,12 +100,22 @@ def run_job(job: Dict[str, Any], out: Path) -> None:
                       gif=False, plot=False, progress=False)
         # the worker's temporary path means nothing once the folder is moved
         ex.write_json(out / "eval" / "evaluation.json", dict(ev, policy="../policy.nlp"))
+        for name in job.get("eval_robots", []):
+            ev = evaluate(out / "policy.nlp", episodes=job["eval_episodes"],
+                          out=out / f"eval-{name}", gif=False, plot=False, progress=False,
+                          robots=name)
+            ex.write_json(out / f"eval-{name}" / "evaluation.json",
+                          dict(ev, policy="../policy.nlp"))
 
 
 def planned_runs(ns) -> List[runner.Run]:
     return [runner.Run(f"{a}-seed{ns.seed_base + i}", JOB,
-                       {"settings": _settings(ns, a, ns.seed_base + i),
-                        "eval_episodes": ns.eval_episodes})
+                       dict({"settings": _settings(ns, a, ns.seed_base + i),
+                             "eval_episodes": ns.eval_episodes},
+                            # only when asked: the run folders of comparisons
+                            # made without it stay finished
+                            **({"eval_robots": list(ns.eval_robots)}
+                               if ns.eval_robots else {})))
             for i in range(ns.seeds) for a in ns.algos]
 
 
@@ -107,8 +124,10 @@ def load_run(store: runner.RunStore, run: runner.Run) -> Dict[str, Any]:
     d = store.path(run)
     ev = d / "eval" / "evaluation.json"
     s = run.settings["settings"]
+    robots = {name: ex.read_json(d / f"eval-{name}" / "evaluation.json")
+              for name in run.settings.get("eval_robots", [])}
     return {"algo": s["algo"], "seed": s["seed"], "summary": ex.read_json(d / "summary.json"),
-            "eval": ex.read_json(ev) if ev.exists() else None,
+            "eval": ex.read_json(ev) if ev.exists() else None, "eval_robots": robots,
             "rows": tq._read_rows(d / "episodes.csv"), "dir": str(d)}
 
 
@@ -184,6 +203,40 @@ def learner_summary(runs: List[Dict[str, Any]], episodes: int, ticks_s: float) -
             "final_lateral_pct": ex.mean_ci([e["final_lateral_pct"]["mean"] for e in evs
                                              if e["final_lateral_pct"].get("mean") is not None]),
         }
+    return out
+
+
+def robots_summary(by_algo: Dict[str, List[Dict[str, Any]]],
+                   names: Sequence[str]) -> Dict[str, Any]:
+    """Per named robot: each learner's greedy falls, successes and speed
+    over its seeds, and (both learners run) the paired difference of falls
+    per seed, needs learning minus Q-learning, over the seeds both have."""
+    out: Dict[str, Any] = {}
+    for name in names:
+        per: Dict[str, Any] = {}
+        falls_by_seed: Dict[str, Dict[int, int]] = {}
+        for algo, runs in by_algo.items():
+            evs = [(r["seed"], r["eval_robots"].get(name)) for r in runs]
+            evs = [(sd, e) for sd, e in evs if e]
+            if not evs:
+                continue
+            falls_by_seed[algo] = {sd: int(e["falls"]) for sd, e in evs}
+            per[algo] = {
+                "seeds": len(evs), "episodes": sum(int(e["episodes"]) for _, e in evs),
+                "falls": sum(int(e["falls"]) for _, e in evs),
+                "successes": sum(int(e["successes"]) for _, e in evs),
+                "falls_per_seed": [int(e["falls"]) for _, e in evs],
+                "speed_m_s": ex.mean_ci([e["speed_m_s"]["mean"] for _, e in evs]),
+                "final_lateral_pct": ex.mean_ci([e["final_lateral_pct"]["mean"] for _, e in evs
+                                                 if e["final_lateral_pct"].get("mean")
+                                                 is not None]),
+            }
+        entry: Dict[str, Any] = {"learners": per}
+        if "nl" in falls_by_seed and "ql" in falls_by_seed:
+            both = sorted(set(falls_by_seed["nl"]) & set(falls_by_seed["ql"]))
+            d = [falls_by_seed["nl"][sd] - falls_by_seed["ql"][sd] for sd in both]
+            entry["falls_nl_minus_ql"] = dict(ex.mean_ci(d), seeds=len(both)) if d else None
+        out[name] = entry
     return out
 
 
@@ -297,6 +350,19 @@ def report_md(summary: Dict[str, Any], files: List[str], command: str, title: st
               ex.md_table(["", "speed (m/s)", "drift per 175 mm (mm)",
                            "final lateral offset (% of distance)", "falls", "success rate"],
                           rows), ""]
+    for name, entry in (summary.get("eval_robots") or {}).items():
+        rows = []
+        for algo, st in entry["learners"].items():
+            rows.append([NAMES[algo], f"{st['falls']} in {st['episodes']}",
+                         f"{st['successes'] / max(1, st['episodes']):.0%}",
+                         _f(st["speed_m_s"]), _f(st["final_lateral_pct"], 1)])
+        lines += [f"## Greedy evaluation on the robot `{name}` (sim/quadruped/robots.ini)", "",
+                  ex.md_table(["", "falls", "success rate", "speed (m/s)",
+                               "final lateral offset (% of distance)"], rows), ""]
+        d = entry.get("falls_nl_minus_ql")
+        if d:
+            lines += [f"Falls per seed, needs learning minus Q-learning, paired by seed over "
+                      f"{d['seeds']} seeds: {_f(d, 2)}.", ""]
     if summary.get("best"):
         b = summary["best"]
         shown = " (`gait.gif`, `trajectory.png`)" if "gait.gif" in files else ""
@@ -350,6 +416,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         "learners": {a: learner_summary(v, ns.episodes, action_s) for a, v in by_algo.items()},
         "trot": trot,
         "paper": {"speed_m_s": 0.058, "drift_mm_per_175mm": 25, "nl_falls": 0},
+        "eval_robots": robots_summary(by_algo, ns.eval_robots),
         "wall_time_s": time.time() - t0,
     }
     files = ["summary.json", "report.md"]

@@ -66,18 +66,17 @@ RUN_OPTIONS = (
                               "accelerations 10x in m/s^2)"),
     ("servo_calibration", str, "default", "servo calibration INI the pulse counts go "
                                           "through (default: shared/servo_calibration.ini)"),
-    ("robots", str, "none", "robots drawn per episode: none (robot.ini's robot) or a "
-                            "[robot.NAME] of sim/quadruped/robots.ini (e.g. random), or "
-                            "FILE:NAME"),
+    ("robots", str, "random", "robots drawn per episode: a [robot.NAME] of "
+                              "sim/quadruped/robots.ini (random: the training distribution), "
+                              "FILE:NAME, or none (robot.ini's robot, as before)"),
     ("checkpoint_every", int, 25, "save policy and CSV every this many episodes"),
 )
 # The simulator options of the heading's work (sim/quadruped/__init__.py
-# SIM_OPTIONS; QuadrupedBody's docstring says what each does), flags, off
-# by default: the committed 20-seed comparison, the robustness evaluation
-# and the SITL fixtures nl-seed1..3 were made without them, and each
-# changes every episode.  The heading's measured runs (README.md,
-# "Heading") had the anchors and the mean-rate gyro on (the noise floor
-# came after them).
+# SIM_OPTIONS; QuadrupedBody's docstring says what each does), on by
+# default since the gait set senses the heading; --no-stand-anchors etc.
+# give the simulator of the committed leg-set runs (docs/results/quadruped/
+# leg-set: their settings.json and policy.ini record them off, and
+# `evaluate` reads them from there).
 SIM_HELP = {
     "stand_anchors": "feet grip where they touch down (Bullet friction anchors; contacts "
                      "dropped at each reset): the standing robot no longer creeps round",
@@ -124,16 +123,17 @@ def add_parameter_options(p: argparse.ArgumentParser) -> None:
                    help="learner: needs learning or the Q-learning baseline")
     p.add_argument("--episodes", type=int, default=200,
                    help="training episodes (also E of the exploration schedules)")
-    p.add_argument("--primitives", choices=("leg", "paper"), default="leg",
-                   help="primitive set: leg (8 leg-level steps, gaits by composition) or "
-                        "paper (each of 12 motors -d/0/+d: 3^12)")
+    p.add_argument("--primitives", choices=("leg", "paper", "gait"), default="gait",
+                   help="primitive set: leg (8 leg-level steps, gaits by composition), "
+                        "paper (each of 12 motors -d/0/+d: 3^12) or gait (3 phase-locked "
+                        "trot half-cycles that steer)")
     g = p.add_argument_group("task and simulation")
     for dest, typ, default, help_ in RUN_OPTIONS:
         g.add_argument(_flag(dest), dest=dest, type=typ, default=default,
                        metavar=typ.__name__.upper(), help=f"{help_} (default: {default})")
     for dest in SIM_OPTIONS:
-        g.add_argument(_flag(dest), dest=dest, action="store_true",
-                       help=SIM_HELP[dest] + " (default: off)")
+        g.add_argument(_flag(dest), dest=dest, action=argparse.BooleanOptionalAction,
+                       default=True, help=SIM_HELP[dest])
     for title, opts in (("needs learning (spec 2)", NL_OPTIONS),
                         ("Q-learning (spec 3)", QL_OPTIONS)):
         g = p.add_argument_group(title)
@@ -279,8 +279,8 @@ def validate_settings(s: Dict[str, Any]) -> None:
     primitive set would reject."""
     if s["algo"] not in ("nl", "ql"):
         raise ValueError(f"--algo {s['algo']!r}: choose nl or ql")
-    if s["primitives"] not in ("leg", "paper"):
-        raise ValueError(f"--primitives {s['primitives']!r}: choose leg or paper")
+    if s["primitives"] not in ("leg", "paper", "gait"):
+        raise ValueError(f"--primitives {s['primitives']!r}: choose leg, paper or gait")
     if not isinstance(s["episodes"], int) or s["episodes"] < 1:
         raise ValueError(f"--episodes {s['episodes']!r}: must be an integer >= 1")
     if not isinstance(s["seed"], int) or s["seed"] < 0:

@@ -18,7 +18,7 @@ import numpy as np
 from needsbot.core.robot import Robot, quad_strerror
 from needsbot.core._nl import ffi, lib
 
-SETS = {"paper": 0, "leg": 1}
+SETS = {"paper": 0, "leg": 1, "gait": 2}
 SET_NAMES = {v: k for k, v in SETS.items()}
 
 SENSE_FIELDS = ("goal_m", "tilt_limit_rad", "fall_ratio", "roll_bins", "roll_max_rad",
@@ -28,6 +28,8 @@ SENSE_FIELDS = ("goal_m", "tilt_limit_rad", "fall_ratio", "roll_bins", "roll_max
 PRIM_FIELDS = ("set", "ticks", "step_rad", "stride_m", "lift_m", "push_m")
 LEG_PRIMITIVE_NAMES = ("hold", "stand", "step_fl", "step_fr", "step_rl", "step_rr",
                        "step_fl_rr", "step_fr_rl")
+#: nl_quad_gait_prim: phase-locked trot half-cycles (the pair swings by itself)
+GAIT_PRIMITIVE_NAMES = ("trot", "left", "right")
 
 #: doubles of nl_quad_obs: roll, pitch, rates, accelerations, progress, targets,
 #: heading
@@ -136,6 +138,8 @@ class PrimitiveSet:
     def primitive_name(self, prim: int) -> str:
         if self.name == "leg":
             return LEG_PRIMITIVE_NAMES[prim]
+        if self.name == "gait":
+            return GAIT_PRIMITIVE_NAMES[prim]
         digits = []
         v = prim
         for _ in range(12):

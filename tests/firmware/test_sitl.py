@@ -302,7 +302,7 @@ def trainer_episode(policy: Path, max_actions: int = 300, env_seed: int = 0):
     sensing, prims, extra = read_task_ini(settings, load_robot())
     tr = extra.get("trainer", {})
     s = default_settings(algo=algo, primitives=prims.name, max_actions=max_actions,
-                         imu_noise=0.0, seed=0,
+                         imu_noise=0.0, seed=0, robots="none",
                          servo_calibration=tr.get("servo_calibration", "default"),
                          **sim_options_ini(tr))
     s["ticks"] = prims.ticks

@@ -38,7 +38,7 @@ def runs(tmp_path_factory):
     d = tmp_path_factory.mktemp("runs")
     quad = ["train", "quadruped", "--episodes", "1", "--max-actions", "5", "--no-progress",
             "--no-plot"]
-    for args in (quad + ["--out", str(d / "leg")],
+    for args in (quad + ["--primitives", "leg", "--out", str(d / "leg")],
                  quad + ["--primitives", "paper", "--out", str(d / "paper")],
                  ["train", "cartpole", "--episodes", "20", "--no-progress", "--out",
                   str(d / "cp")],

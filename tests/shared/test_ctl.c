@@ -259,6 +259,49 @@ static void test_hold_due_and_counts(void **state)
     assert_memory_equal(r->ctl.obs.targets, want, sizeof want);
 }
 
+/* A moving primitive set (gait): the controller gives the servos the
+ * primitive's targets of each tick (nl_quad_primset_at from the targets it
+ * started from), its counts too, and the next primitive starts from the
+ * last tick's; a direct target stops the motion. */
+static void test_gait_moves_every_tick(void **state)
+{
+    rig *r = &R;
+    double start[NL_QUAD_JOINTS], want[NL_QUAD_JOINTS];
+    uint16_t counts[NL_SERVO_CHANNELS], expect[NL_SERVO_CHANNELS];
+    uint32_t k;
+    (void)state;
+    setup_rig(r);
+    nl_quad_sense_default(&r->sense, NL_QUAD_SET_GAIT);
+    nl_quad_primset_default(&r->prims, NL_QUAD_SET_GAIT);
+    assert_int_equal(init(r, NULL), NL_CTL_OK);
+    level(&r->raw, 0, 0, 0);
+    start_up(r);
+    assert_int_equal(nl_ctl_sense(&r->ctl, &r->raw), NL_CTL_DUE);
+    memcpy(start, r->ctl.targets, sizeof start);
+    assert_int_equal(nl_ctl_apply(&r->ctl, NL_QUAD_GAIT_TROT), NL_CTL_OK);
+    for (k = 1; k <= r->prims.ticks; k++) {
+        nl_quad_primset_at(&r->robot, &r->prims, NL_QUAD_GAIT_TROT, start, k, want);
+        assert_memory_equal(r->ctl.targets, want, sizeof want);
+        nl_servo_counts(&r->cal, &r->ctl.grid, &r->robot, want, expect);
+        nl_ctl_pulses(&r->ctl, counts);
+        assert_memory_equal(counts, expect, 12 * sizeof counts[0]);
+        if (k < r->prims.ticks)
+            assert_int_equal(nl_ctl_sense(&r->ctl, &r->raw), NL_CTL_HOLD);
+    }
+    assert_int_equal(nl_ctl_sense(&r->ctl, &r->raw), NL_CTL_DUE);
+    /* the sensing saw the half-cycle's end; the next one starts there */
+    assert_memory_equal(r->ctl.obs.targets, want, sizeof want);
+    memcpy(start, want, sizeof start);
+    assert_int_equal(nl_ctl_apply(&r->ctl, NL_QUAD_GAIT_LEFT), NL_CTL_OK);
+    assert_int_equal(nl_ctl_sense(&r->ctl, &r->raw), NL_CTL_HOLD);
+    nl_quad_primset_at(&r->robot, &r->prims, NL_QUAD_GAIT_LEFT, start, 2, want);
+    assert_memory_equal(r->ctl.targets, want, sizeof want);
+    /* the rest pose commanded directly (a safe stop) is kept */
+    assert_int_equal(nl_ctl_set_targets(&r->ctl, r->robot.rest_rad, 0), NL_CTL_OK);
+    assert_int_equal(nl_ctl_sense(&r->ctl, &r->raw), NL_CTL_HOLD);
+    assert_memory_equal(r->ctl.targets, r->robot.rest_rad, sizeof want);
+}
+
 static void test_set_targets(void **state)
 {
     rig *r = &R;
@@ -674,6 +717,7 @@ int test_ctl_group(void)
         cmocka_unit_test(test_startup_bias_from_the_window_only),
         cmocka_unit_test(test_counts_to_si_with_calibration),
         cmocka_unit_test(test_hold_due_and_counts),
+        cmocka_unit_test(test_gait_moves_every_tick),
         cmocka_unit_test(test_set_targets),
         cmocka_unit_test(test_progress_range_and_estimate),
         cmocka_unit_test(test_episode_limits),

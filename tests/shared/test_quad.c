@@ -406,6 +406,92 @@ static void test_leg_set(void **state)
     assert_int_equal(nl_quad_primset_apply(&r, &p, NL_QUAD_LEG_COUNT, t, out), NL_QUAD_EINVAL);
 }
 
+/* The gait set: one trot half-cycle per primitive, targets moved every
+ * tick; the pair further back swings, so the pairs alternate; a turn
+ * shortens one side's stride. */
+static void test_gait_set(void **state)
+{
+    nl_quad_robot r;
+    nl_quad_primset p;
+    nl_quad_sense_cfg c;
+    double t[12], a[12], mid[12], p0[3], pf[3];
+    uint32_t l, k;
+    (void)state;
+    test_load_robot(&r);
+    nl_quad_primset_default(&p, NL_QUAD_SET_GAIT);
+    assert_int_equal(nl_quad_primset_count(&p), NL_QUAD_GAIT_COUNT);
+    assert_int_equal(p.ticks, 8u);
+    assert_true(nl_quad_primset_moves(&p));
+    nl_quad_primset_default(&p, NL_QUAD_SET_LEG);
+    assert_false(nl_quad_primset_moves(&p));
+    nl_quad_primset_default(&p, NL_QUAD_SET_GAIT);
+    /* its sensing: the heading in the key, feet ahead of or behind rest */
+    assert_int_equal(nl_quad_sense_default(&c, NL_QUAD_SET_GAIT), NL_QUAD_OK);
+    assert_true(nl_quad_senses_heading(&c));
+    assert_int_equal(nl_quad_key_count(&c), 3u * 3u * 16u * 5u);
+    assert_double_equal(c.heading_limit_rad, 0.3, 0.0);
+    /* from rest: fl + rr swing to the front, fr + rl push to the back */
+    assert_int_equal(nl_quad_primset_apply(&r, &p, NL_QUAD_GAIT_TROT, r.rest_rad, a),
+                     NL_QUAD_OK);
+    for (l = 0; l < 4; l++) {
+        int swings = l == 0 || l == 3;
+        foot(&r, r.rest_rad, l, p0);
+        foot(&r, a, l, pf);
+        assert_double_equal(pf[0], p0[0] + (swings ? 0.5 : -0.5) * p.stride_m, 1e-9);
+        assert_double_equal(pf[1], p0[1], 1e-9);
+        assert_double_equal(pf[2], p0[2], 1e-9);   /* landed: sin(pi) */
+    }
+    /* mid-way the swing feet are up by lift_m, half-way along */
+    assert_int_equal(nl_quad_primset_at(&r, &p, NL_QUAD_GAIT_TROT, r.rest_rad, 4, mid),
+                     NL_QUAD_OK);
+    foot(&r, r.rest_rad, 0, p0);
+    foot(&r, mid, 0, pf);
+    assert_double_equal(pf[2], p0[2] + p.lift_m, 1e-9);
+    assert_double_equal(pf[0], p0[0] + 0.25 * p.stride_m, 1e-9);
+    foot(&r, mid, 1, pf);
+    foot(&r, r.rest_rad, 1, p0);
+    assert_double_equal(pf[2], p0[2], 1e-9);
+    /* the next half-cycle swings the other pair, from back to front */
+    nl_quad_primset_apply(&r, &p, NL_QUAD_GAIT_TROT, a, t);
+    for (l = 0; l < 4; l++) {
+        int swings = l == 1 || l == 2;
+        foot(&r, r.rest_rad, l, p0);
+        foot(&r, t, l, pf);
+        assert_double_equal(pf[0], p0[0] + (swings ? 0.5 : -0.5) * p.stride_m, 1e-9);
+    }
+    nl_quad_primset_at(&r, &p, NL_QUAD_GAIT_TROT, a, 4, mid);
+    foot(&r, mid, 1, pf);
+    foot(&r, r.rest_rad, 1, p0);
+    assert_double_equal(pf[2], p0[2] + p.lift_m, 1e-9);
+    /* a left turn: the left legs (fl, rl) half the stride */
+    nl_quad_primset_apply(&r, &p, NL_QUAD_GAIT_LEFT, r.rest_rad, t);
+    for (l = 0; l < 4; l++) {
+        int swings = l == 0 || l == 3, left = l == 0 || l == 2;
+        foot(&r, r.rest_rad, l, p0);
+        foot(&r, t, l, pf);
+        assert_double_equal(pf[0], p0[0] + (swings ? 0.5 : -0.5) * (left ? 0.5 : 1.0)
+                            * p.stride_m, 1e-9);
+    }
+    nl_quad_primset_apply(&r, &p, NL_QUAD_GAIT_RIGHT, r.rest_rad, t);
+    foot(&r, r.rest_rad, 3, p0);
+    foot(&r, t, 3, pf);
+    assert_double_equal(pf[0], p0[0] + 0.25 * p.stride_m, 1e-9);
+    /* every tick within the joint limits; ticks outside 1..ticks refused */
+    for (k = 1; k <= p.ticks; k++) {
+        nl_quad_primset_at(&r, &p, NL_QUAD_GAIT_TROT, a, k, t);
+        for (l = 0; l < 12; l++)
+            assert_true(t[l] >= r.lower_rad[l] && t[l] <= r.upper_rad[l]);
+    }
+    assert_int_equal(nl_quad_primset_at(&r, &p, NL_QUAD_GAIT_TROT, a, 0, t), NL_QUAD_EINVAL);
+    assert_int_equal(nl_quad_primset_at(&r, &p, NL_QUAD_GAIT_TROT, a, 9, t), NL_QUAD_EINVAL);
+    assert_int_equal(nl_quad_primset_apply(&r, &p, NL_QUAD_GAIT_COUNT, a, t), NL_QUAD_EINVAL);
+    /* the leg set is the same at every tick */
+    nl_quad_primset_default(&p, NL_QUAD_SET_LEG);
+    nl_quad_primset_at(&r, &p, NL_QUAD_LEG_STEP_FL, r.rest_rad, 1, t);
+    nl_quad_primset_apply(&r, &p, NL_QUAD_LEG_STEP_FL, r.rest_rad, a);
+    assert_memory_equal(t, a, sizeof t);
+}
+
 static void test_task_keys(void **state)
 {
     nl_quad_sense_cfg c;
@@ -442,7 +528,7 @@ static void test_task_check(void **state)
     assert_int_equal(nl_quad_task_check(&c, &p, &sec, &key, &rule), NL_QUAD_EVALUE);
     assert_string_equal(sec, "primitives");
     assert_string_equal(key, "set");
-    assert_non_null(strstr(rule, "0 (paper) or 1 (leg)"));
+    assert_non_null(strstr(rule, "0 (paper), 1 (leg) or 2 (gait)"));
     nl_quad_primset_default(&p, NL_QUAD_SET_LEG);
     c.roll_bins = 0;
     assert_int_equal(nl_quad_task_check(&c, &p, &sec, &key, &rule), NL_QUAD_EVALUE);
@@ -562,6 +648,7 @@ int test_quad_group(void)
         cmocka_unit_test(test_sense_heading),
         cmocka_unit_test(test_paper_set),
         cmocka_unit_test(test_leg_set),
+        cmocka_unit_test(test_gait_set),
         cmocka_unit_test(test_task_keys),
         cmocka_unit_test(test_task_check),
         cmocka_unit_test(test_ik_extreme_geometry),

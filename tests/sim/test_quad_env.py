@@ -221,6 +221,38 @@ def test_leg_primitives_walk(env):
         e.close()
 
 
+def test_gait_primitives_trot_and_steer():
+    """The gait set through the controller (targets moved every tick): its
+    trot walks forward, its turns turn the way they say (the heading the
+    controller senses and the body's sideways path agree in sign)."""
+    from needsbot.core.ctl import HOLD
+    from needsbot.core.robot import load_robot
+    gait = PrimitiveSet(load_robot(), "gait")
+    assert gait.count == 3 and gait.ticks == 8
+    assert [gait.primitive_name(i) for i in range(3)] == ["trot", "left", "right"]
+    results = {}
+    for prim in range(3):
+        e = QuadrupedEnv(sensing=Sensing(load_robot(), "gait"), primitives=gait,
+                         action_ticks=gait.ticks, stand_anchors=True, gyro_mean_rate=True)
+        try:
+            e.start(0)
+            ctl = e.controller
+            for _ in range(20):
+                ctl.apply(prim)
+                while e.tick() == HOLD:
+                    pass
+            x, y, _, fell, _ = e.body.truth()
+            results[prim] = (x, ctl.c.heading, y, fell)
+        finally:
+            e.close()
+    (x0, h0, _, f0), (_, hl, yl, fl), (_, hr, yr, fr) = (results[i] for i in range(3))
+    assert not (f0 or fl or fr)
+    assert x0 > 0.4, results            # 20 half-cycles of 0.06 m strides
+    assert abs(h0) < 0.1, results
+    assert hl > 0.2 and yl > 0.02, results    # + yaw: turned left, y > 0
+    assert hr < -0.2 and yr < -0.02, results
+
+
 def test_task_ini_round_trip(env, tmp_path):
     s = Sensing(env.robot, "paper", {"roll_bins": 5})
     p = PrimitiveSet(env.robot, "paper", {"step_rad": 0.05})

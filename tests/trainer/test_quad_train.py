@@ -18,7 +18,7 @@ def _rows(path):
 
 
 @pytest.mark.parametrize("algo", ["nl", "ql"])
-@pytest.mark.parametrize("prims", ["leg", "paper"])
+@pytest.mark.parametrize("prims", ["leg", "paper", "gait"])
 def test_training_smoke(tmp_path, algo, prims):
     out = tmp_path / f"{algo}-{prims}"
     rc = needsbot_main(["train", "quadruped", "--algo", algo, "--primitives", prims, "--episodes", "3",
@@ -33,7 +33,7 @@ def test_training_smoke(tmp_path, algo, prims):
         assert abs(float(r["basic_share"]) + float(r["growth_share"]) - 1) < 1e-9
     summary = json.loads((out / "summary.json").read_text())
     assert summary["primitive_set"] == prims and summary["complete"]
-    assert summary["primitive_count"] == (8 if prims == "leg" else 3 ** 12)
+    assert summary["primitive_count"] == {"leg": 8, "paper": 3 ** 12, "gait": 3}[prims]
     assert summary["results"]["episodes"] == 3
     assert (out / "policy.nlp").stat().st_size > 0
     ini = (out / "policy.ini").read_text()
