@@ -288,14 +288,14 @@ enum nl_quad_leg_prim {
  * chosen: it is the pair whose feet are further back where the primitive
  * starts (the fl + rr pair on a tie, as at rest), so the pairs alternate by
  * themselves and no composition can break the trot's rhythm.
- * Why these three: a needs learner executes its composed behaviours open
- * loop and prefers the longest one that made progress (spec 2 steps 5-9),
- * so every primitive in a composition must keep walking.  Measured (needs
- * learning, seed 1, trained on robot.ini's robot, greedy on its nominal
- * robot): with a half-stride trot and a stand added (5 primitives) the
- * gaits walked 0.03-0.14 m/s over five settings, mostly at half stride or
- * standing; with these three 0.16-0.17 m/s.  The open-loop trot at these
- * settings walks 0.23 m/s. */
+ * Why these three: a needs learner runs its composed behaviours open loop
+ * and keeps the one whose run made the most progress, however long (spec
+ * 2 steps 5-9), so every primitive in a composition must keep walking.
+ * Measured (needs learning, seed 1, trained on robot.ini's robot, greedy
+ * on its nominal robot): with a half-stride trot and a stand added (5
+ * primitives) the gaits walked 0.03-0.14 m/s over five settings, choosing
+ * the full-stride trot in only 14-22 % of their decisions; with these
+ * three 0.16-0.17 m/s; the trot primitive alone walks 0.23 m/s. */
 enum nl_quad_gait_prim {
     NL_QUAD_GAIT_TROT = 0,     /* full stride (stride_m) both sides */
     NL_QUAD_GAIT_LEFT = 1,     /* left legs half stride, right full: turns

@@ -133,15 +133,17 @@ def load_run(store: runner.RunStore, run: runner.Run) -> Dict[str, Any]:
 
 # ---- the reference -----------------------------------------------------------------
 
-def reference_trot(episodes: int, max_ticks: int, seed_base: int = 0) -> Dict[str, Any]:
-    """The hand-made open-loop trot run like an evaluation (50 Hz ticks)."""
+def reference_trot(episodes: int, max_ticks: int, seed_base: int = 0,
+                   sim: Optional[Dict[str, bool]] = None) -> Dict[str, Any]:
+    """The hand-made open-loop trot run like an evaluation (50 Hz ticks) on
+    robot.ini's robot, with the learners' simulator options ``sim``."""
     from needsbot.sim.quadruped.env import QuadrupedEnv
     from needsbot.sim.quadruped.gaits import REFERENCE_TROT, Trot
     from needsbot.trainer import rollout
     from needsbot.trainer.evaluate import _stat
 
     # Up to the learners' time budget (max_ticks control ticks).
-    env = QuadrupedEnv(action_ticks=1, max_actions=max_ticks)
+    env = QuadrupedEnv(action_ticks=1, max_actions=max_ticks, **(sim or {}))
     trot = Trot(env.robot, **REFERENCE_TROT)
     ev = rollout.evaluate(env, lambda obs, n: trot.targets(n * env.control_dt), episodes,
                           seed_base)
@@ -407,7 +409,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ticks = PrimitiveSet(load_robot(), ns.primitives,
                          tq.prim_overrides(_settings(ns, "nl", 0))).ticks
     action_s = ticks / load_robot().control_hz
-    trot = reference_trot(ns.eval_episodes or 1, ns.max_actions * ticks, ns.seed_base)
+    trot = reference_trot(ns.eval_episodes or 1, ns.max_actions * ticks, ns.seed_base,
+                          tq.sim_options(_settings(ns, "nl", 0)))
     summary: Dict[str, Any] = {
         "task": "quadruped", "primitive_set": ns.primitives, "episodes": ns.episodes,
         "max_actions": ns.max_actions, "seeds_requested": ns.seeds,

@@ -290,9 +290,10 @@ def _cell(per: List[Dict[str, Any]]) -> Dict[str, Any]:
 
 
 def _trot_run(robot, episodes: int, base: int, max_ticks: int, frames, size, bar,
-              max_frames: int, imu_noise: float = 0.0):
+              max_frames: int, imu_noise: float = 0.0, sim: Optional[Dict[str, bool]] = None):
     """The open-loop trot on ``robot`` (50 Hz ticks, ``max_ticks`` at most),
-    episode seeds base + e as the policy's."""
+    episode seeds base + e as the policy's, on the simulator the policy ran
+    on (``sim``: its simulator options, SIM_OPTIONS)."""
     from needsbot.sim.quadruped.env import QuadrupedEnv
     from needsbot.sim.quadruped.gaits import REFERENCE_TROT, Trot
     from needsbot.trainer import rollout
@@ -300,7 +301,7 @@ def _trot_run(robot, episodes: int, base: int, max_ticks: int, frames, size, bar
     env = QuadrupedEnv(action_ticks=1, max_actions=max_ticks, robots=robot,
                        imu_noise=imu_noise,
                        render_mode="rgb_array" if frames is not None else None,
-                       render_size=size)
+                       render_size=size, **(sim or {}))
     trot = Trot(env.robot, **REFERENCE_TROT)
 
     def act(obs, n):
@@ -325,6 +326,7 @@ def robustness(policy: Path, robots: str, episodes: int = 10, seed: Optional[int
     """The policy (and the trot) over every robot ``robots`` names:
     writes robustness.json and robustness.md into ``out``; returns the
     table's data.  ``imu_noise``: for robots that do not set theirs."""
+    from needsbot.sim.quadruped import SIM_OPTIONS
     from needsbot.sim.quadruped.gaits import REFERENCE_TROT
     from needsbot.sim.quadruped.robots import resolve, spec_name
 
@@ -344,6 +346,7 @@ def robustness(policy: Path, robots: str, episodes: int = 10, seed: Optional[int
         per, _ = _run_policy(task, agent, algo, prims, episodes, base, frames, bar,
                              gif_frames)
         control_dt = task.env.control_dt
+        sim = {k: bool(getattr(task.env.body, k)) for k in SIM_OPTIONS}
         task.close()
         if frames:
             write_gif(frames[:gif_frames], out / f"gait-{name}.gif",
@@ -353,7 +356,7 @@ def robustness(policy: Path, robots: str, episodes: int = 10, seed: Optional[int
         if trot:
             tframes: Optional[List[np.ndarray]] = [] if gif_each else None
             tper = _trot_run(spec, episodes, base, max_actions * prims.ticks, tframes,
-                             gif_size, bar, gif_frames, imu_noise)
+                             gif_size, bar, gif_frames, imu_noise, sim)
             if tframes:
                 write_gif(tframes[:gif_frames], out / f"trot-{name}.gif",
                           fps=int(round(1.0 / (8 * control_dt))))

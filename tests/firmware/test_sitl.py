@@ -89,6 +89,11 @@ FIXTURES = ROOT / "tests" / "firmware" / "fixtures"
 # simulator options on for these tests: the noise floor too, since with
 # anchored feet the standing robot's samples repeat and the firmware's
 # frozen-data check stops the SITL start-up without it.
+# nl-gait-seed1: the default since issue 10, `make train`'s policy
+# (docs/results/quadruped/gait/runs/nl-seed1: the gait set, whose
+# primitives move the targets every tick, the heading in its state and its
+# basic need, trained across robots.ini [robot.random]); compared here on
+# robot.ini's robot.
 WALK_POLICIES = tuple(sorted(FIXTURES.glob("nl-*/policy.nlp")))
 
 

@@ -187,33 +187,40 @@ def test_bad_servo_calibration_named(tmp_path, capsys):
     assert "--sensors" in capsys.readouterr().err
 
 
-def test_heading_opt_in_old_policies_as_trained(tmp_path):
-    """A run senses the heading only when asked (--heading-bins 3) and says
-    so in policy.ini and settings.json, as it does the simulator options
-    (--stand-anchors etc.); by default neither is on (the committed results
-    were made without them).  A policy.ini from before the heading has no
-    heading keys and reads with it off (its keys as trained)."""
+def test_heading_defaults_and_old_policies_as_trained(tmp_path):
+    """The leg set senses the heading only when asked (--heading-bins 3),
+    the gait set (the default) always; each run says so in policy.ini and
+    settings.json, as it does the simulator options (on by default,
+    --no-stand-anchors etc. turn them off).  A policy.ini from before the
+    heading has no heading keys nor simulator options and reads with them
+    off (its keys as trained)."""
     from needsbot.core.robot import load_robot
     from needsbot.core.task import read_task_ini
     from needsbot.sim.quadruped import SIM_OPTIONS
-    plain, out = tmp_path / "plain", tmp_path / "run"
-    assert needsbot_main(["train", "quadruped", "--episodes", "1", "--max-actions", "20",
-                          "--seed", "0", "--out", str(plain), "--no-progress",
-                          "--no-plot"]) == 0
+    plain, out, gait = tmp_path / "plain", tmp_path / "run", tmp_path / "gait"
+    off = ["--no-stand-anchors", "--no-gyro-mean-rate", "--no-imu-noise-floor"]
+    short = ["--episodes", "1", "--max-actions", "20", "--seed", "0", "--no-progress",
+             "--no-plot"]
+    assert needsbot_main(["train", "quadruped", *short, "--primitives", "leg", *off,
+                          "--out", str(plain)]) == 0
     sensing_plain, _, extra = read_task_ini(plain / "policy.ini", load_robot())
     assert sensing_plain.c.heading_bins == 1 and sensing_plain.c.heading_limit_rad == 0.0
     assert tq.sim_options_ini(extra["trainer"]) == {k: False for k in SIM_OPTIONS}
     settings = json.loads((plain / "settings.json").read_text())
     assert settings["heading_bins"] is None and not any(settings[k] for k in SIM_OPTIONS)
-    assert needsbot_main(["train", "quadruped", "--episodes", "1", "--max-actions", "20",
-                          "--seed", "0", "--out", str(out), "--no-progress", "--no-plot",
-                          "--heading-bins", "3", "--stand-anchors", "--gyro-mean-rate",
-                          "--imu-noise-floor"]) == 0
+    assert needsbot_main(["train", "quadruped", *short, "--primitives", "leg",
+                          "--heading-bins", "3", "--out", str(out)]) == 0
     sensing, _, extra = read_task_ini(out / "policy.ini", load_robot())
     assert sensing.c.heading_bins == 3
     assert tq.sim_options_ini(extra["trainer"]) == {k: True for k in SIM_OPTIONS}
     settings = json.loads((out / "settings.json").read_text())
     assert settings["heading_bins"] == 3 and all(settings[k] for k in SIM_OPTIONS)
+    assert settings["robots"] == "random"
+    assert needsbot_main(["train", "quadruped", *short, "--out", str(gait)]) == 0
+    sensing_gait, prims_gait, extra = read_task_ini(gait / "policy.ini", load_robot())
+    assert prims_gait.name == "gait" and extra["trainer"]["robots"] == "random"
+    assert sensing_gait.c.heading_bins == 5 and sensing_gait.c.heading_limit_rad == 0.3
+    assert tq.sim_options_ini(extra["trainer"]) == {k: True for k in SIM_OPTIONS}
     old = ROOT / "docs" / "results" / "quadruped" / "runs" / "nl-seed1" / "policy.ini"
     assert "heading" not in old.read_text()
     sensing_old, _, extra = read_task_ini(old, load_robot())
