@@ -155,6 +155,32 @@ def test_compare_smoke(tmp_path):
     assert (out / "runs" / "nl-seed0" / "policy.nlp").stat().st_mtime_ns == mtime
 
 
+def test_compare_eval_robots(tmp_path):
+    """--eval-robots: each run also evaluated on the named robot (its
+    eval-NAME/ folder), the report's per-robot falls, and the learners'
+    paired difference of falls per seed (NL minus QL), checked against the
+    runs' own evaluation files."""
+    out = tmp_path / "cmp"
+    assert needsbot_main(["compare", "quadruped", "--seeds", "2", "--jobs", "1", "--episodes",
+                          "2", "--max-actions", "12", "--eval-episodes", "1", "--eval-robots",
+                          "bumpy", "--out", str(out), "--no-progress", "--no-gif"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    bumpy = summary["eval_robots"]["bumpy"]
+    falls = {}
+    for algo in ("nl", "ql"):
+        for seed in (0, 1):
+            ev = json.loads((out / "runs" / f"{algo}-seed{seed}" / "eval-bumpy" /
+                             "evaluation.json").read_text())
+            assert ev["episodes"] == 1
+            falls[algo, seed] = ev["falls"]
+        assert bumpy["learners"][algo]["falls_per_seed"] == [falls[algo, 0], falls[algo, 1]]
+        assert bumpy["learners"][algo]["episodes"] == 2
+    d = [falls["nl", s] - falls["ql", s] for s in (0, 1)]
+    assert bumpy["falls_nl_minus_ql"]["mean"] == sum(d) / 2
+    assert bumpy["falls_nl_minus_ql"]["seeds"] == 2
+    assert "on the robot `bumpy`" in (out / "report.md").read_text()
+
+
 def test_evaluate_summary_says_when_a_policy_does_not_walk_forward():
     from needsbot.trainer.evaluate import format_summary
     keys = ("speed_m_s", "drift_mm_per_175mm", "final_lateral_pct", "roll_amp_deg",
