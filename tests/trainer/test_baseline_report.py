@@ -85,7 +85,10 @@ def test_leg_actions_act_exactly_as_needs_learning_does():
     from needsbot.trainer import quadruped as tq
 
     prims_seq = np.random.default_rng(3).integers(0, 8, 12)
-    task = tq.Task(tq.default_settings(max_actions=12))
+    # the leg set on robot.ini's robot and the registered env's simulator
+    task = tq.Task(tq.default_settings(max_actions=12, primitives="leg", robots="none",
+                                       stand_anchors=False, gyro_mean_rate=False,
+                                       imu_noise_floor=False))
     targets = np.array(task.robot.rest)
     task.env.reset(seed=5)
     want = []
