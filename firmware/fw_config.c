@@ -265,6 +265,9 @@ static int config_handler(void *user, const char *s, const char *n,
     } else if (IS("loop", "max_ticks")) {
         if (!get_ulong(p, s, n, v, 0, 0xffffffffUL, &u)) return 0;
         c->max_ticks = u;
+    } else if (IS("loop", "max_episodes")) {
+        if (!get_ulong(p, s, n, v, 0, 1000000, &u)) return 0;
+        c->max_episodes = (unsigned)u;
     } else if (IS("loop", "bias_s")) {
         if (!get_double(p, s, n, v, 0.0, 30.0, &c->bias_s)) return 0;
     } else if (IS("loop", "attitude_kp")) {

@@ -44,6 +44,8 @@ typedef struct fw_config {
     unsigned i2c_retries;         /* extra tries of a failed transaction */
     double log_interval_s;        /* timing statistics line period */
     uint64_t max_ticks;           /* 0 = run until stopped */
+    unsigned max_episodes;        /* end the run after this many episodes
+                                     ended; 0 = no limit */
     double bias_s;                /* start-up gyro bias window */
     double attitude_kp;           /* Mahony gain */
     /* [safety] */

@@ -98,6 +98,14 @@ static void checkpoint(fw_runtime *rt)
         rt->state.last_checkpoint_ns = now_ns(rt);
 }
 
+/* Whether [loop] max_episodes episodes have ended in this run (a person
+ * carries the robot back to its start between runs). */
+static int episodes_done(const fw_runtime *rt)
+{
+    unsigned limit = rt->cfg.ini.max_episodes;
+    return limit && rt->state.ctl.episodes >= limit;
+}
+
 static void end_episode(fw_runtime *rt, int failed)
 {
     nl_ctl *c = &rt->state.ctl;
@@ -211,8 +219,8 @@ static int tick_bias(fw_runtime *rt)
 }
 
 /* Step 3 of a RUN tick, after the sensing said `sensed`: a new episode at
- * its bounds, the decision when one is due.  FW_STOP_NONE or FW_STOP_CORE
- * with why. */
+ * its bounds, the decision when one is due.  FW_STOP_NONE, FW_STOP_EPISODES
+ * (the episode that ended was the run's last) or FW_STOP_CORE with why. */
 static int decide(fw_runtime *rt, int sensed, char *why, size_t n)
 {
     fw_state *st = &rt->state;
@@ -222,6 +230,11 @@ static int decide(fw_runtime *rt, int sensed, char *why, size_t n)
      * would start (as the trainer's episode loop checks its own). */
     if (sensed == NL_CTL_LIMIT) {
         end_episode(rt, 0);
+        if (episodes_done(rt)) {
+            snprintf(why, n, "%u episodes ended ([loop] max_episodes)",
+                     (unsigned)c->episodes);
+            return FW_STOP_EPISODES;
+        }
         sensed = nl_ctl_begin_episode(c);
         if (checkpoint_due(rt))
             checkpoint(rt);
@@ -313,7 +326,8 @@ static int tick_hold(fw_runtime *rt)
                strerror(-rc));
     else
         fw_log(FW_LOG_NOTE, "servos at rest pose, PWM off");
-    if (ini->after_stop == FW_AFTER_WAIT_LEVEL &&
+    /* The tilt stop ended an episode: the run's last one ends the run. */
+    if (ini->after_stop == FW_AFTER_WAIT_LEVEL && !episodes_done(rt) &&
         (st->stop == FW_STOP_TILT || st->stop == FW_STOP_OVERRUN)) {
         fw_log(FW_LOG_NOTE, "waiting until level (< %.1f deg) and still "
                "(< %.1f deg/s) for %.1f s", ini->level_rad * FW_DEG_PER_RAD,

@@ -24,6 +24,7 @@ const char *fw_stop_name(int stop)
     case FW_STOP_IMU_FROZEN: return "IMU data frozen";
     case FW_STOP_IMU_STUCK: return "IMU data stuck";
     case FW_STOP_IMU_IMPLAUSIBLE: return "IMU start-up implausible";
+    case FW_STOP_EPISODES: return "episode limit reached";
     default: return "unknown";
     }
 }
@@ -33,6 +34,7 @@ int fw_exit_code(int stop)
     switch (stop) {
     case FW_STOP_NONE:
     case FW_STOP_MAX_TICKS:
+    case FW_STOP_EPISODES:
     case FW_STOP_SIGNAL: return 0;
     case FW_STOP_TILT: return 3;
     case FW_STOP_IMU: return 4;

@@ -87,7 +87,8 @@ enum fw_stop {
     FW_STOP_CORE,        /* the core refused a decision (nl_act < 0) */
     FW_STOP_IMU_FROZEN,  /* the IMU's samples stopped changing */
     FW_STOP_IMU_STUCK,   /* the IMU reads all ones or all zeros */
-    FW_STOP_IMU_IMPLAUSIBLE /* the start-up samples are not a still chip's */
+    FW_STOP_IMU_IMPLAUSIBLE, /* the start-up samples are not a still chip's */
+    FW_STOP_EPISODES     /* [loop] max_episodes episodes ended */
 };
 
 /* Degrees per radian, for log lines. */
@@ -96,7 +97,8 @@ enum fw_stop {
 /* A stop's name for log lines ("tilt beyond the limit"); never NULL. */
 const char *fw_stop_name(int stop);
 
-/* Process exit status for a stop reason: 0 max ticks / signal, 3 tilt,
+/* Process exit status for a stop reason: 0 max ticks / episodes / signal,
+ * 3 tilt,
  * 4 IMU, 5 PWM, 6 overruns, 7 bridge, 8 core, 9 IMU data frozen, 10 IMU
  * data stuck, 11 IMU start-up implausible (1 = start-up error, 2 = usage,
  * 78 = configuration error, EX_CONFIG). */

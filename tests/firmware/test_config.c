@@ -31,6 +31,7 @@ static void test_examples_load(void **state)
     assert_int_equal(c.pca9685_address, 0x40);
     assert_true(fabs(c.rate_hz - 50.0) < 1e-12);
     assert_string_equal(c.policy, "/var/lib/needsbot/policy.nlp");
+    assert_int_equal(c.max_episodes, 0);
     assert_int_equal(fw_servo_load(&cal, "shared/servo_calibration.ini",
                                    err, sizeof err), 0);
     for (j = 0; j < FW_JOINTS; j++)
@@ -72,6 +73,10 @@ static void test_bad_runtime_config(void **state)
     expect_config_error("[learn]\nexploration_cap = 1.5\n", "exploration_cap", NULL);
     expect_config_error("[learn]\ngrowth_source = gps\n", "growth_source", "estimate");
     expect_config_error("[loop]\noverrun_limit = -3\n", "overrun_limit", NULL);
+    expect_config_error("[loop]\nmax_episodes = -1\n", "max_episodes",
+                        "whole number");
+    expect_config_error("[loop]\nmax_episodes = 1000001\n", "max_episodes",
+                        "between 0 and 1000000");
     /* the line number is named */
     expect_config_error("[loop]\nrate_hz = 50\n\nbias_s = x\n", ":4:", "bias_s");
 }

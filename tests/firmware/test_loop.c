@@ -460,6 +460,57 @@ static void test_checkpoint_resume_and_bak(void **state)
     unlink(bak);
 }
 
+/* [loop] max_episodes, one episode per run as a person runs on-robot
+ * learning: the run ends (exit 0) where its last episode ends, learnt and
+ * saved to the checkpoint, long before the tick limit; with wait_level, a
+ * tilt that ends the last episode ends the run instead of waiting. */
+static void test_episode_limit_ends_the_run(void **state)
+{
+    const char *extra = "[loop]\nmax_ticks = 5000\nmax_episodes = 2\n"
+                        "[learn]\nenabled = 1\ncheckpoint_interval_s = 1000\n"
+                        "episode_actions = 30\n";
+    char ck[1024];
+    uint32_t e0;
+    body b;
+    int stop;
+    (void)state;
+    snprintf(ck, sizeof ck, "%s", fw_test_path("checkpoint.nlp"));
+    unlink(ck);
+    memset(&b, 0, sizeof b);
+    open_rt("episodes.ini", extra, &b, FW_CLOCK_VIRTUAL);
+    e0 = nl_agent_stats(rt.agent.agent)->episode;
+    stop = fw_run(&rt);
+    assert_int_equal(stop, FW_STOP_EPISODES);
+    assert_int_equal(fw_exit_code(stop), 0);
+    assert_string_equal(fw_stop_name(stop), "episode limit reached");
+    assert_non_null(strstr(rt.state.stop_text, "2 episodes ended"));
+    assert_int_equal(rt.state.ctl.episodes, 2);
+    assert_int_equal(rt.stats.decisions, 2 * 30);
+    /* 35 start-up ticks, 60 primitives of 5 ticks, the 10-tick hold */
+    assert_true(rt.state.tick < 35 + 60 * 5 + 20);
+    assert_true(b.saw_rest_after_stop);
+    assert_true(all_channels_off());
+    fw_close(&rt);
+    /* the stop's checkpoint holds both episodes (no periodic save ran) */
+    assert_int_equal(episodes_in(ck), e0 + 2);
+    unlink(ck);
+
+    memset(&b, 0, sizeof b);
+    open_rt("episodes-wait.ini", "[loop]\nmax_ticks = 3000\nmax_episodes = 1\n"
+            "[safety]\ntilt_limit_deg = 30\nafter_stop = wait_level\nstill_s = 1\n",
+            &b, FW_CLOCK_VIRTUAL);
+    b.tilt_from = 200;
+    b.tilt_to = 500;
+    b.tilt_roll = 1.4;
+    stop = fw_run(&rt);
+    assert_int_equal(stop, FW_STOP_TILT);
+    assert_int_equal(rt.stats.resumes, 0);
+    assert_int_equal(rt.state.ctl.episodes, 1);
+    assert_true(rt.state.tick < 300);          /* no waiting for level */
+    assert_true(all_channels_off());
+    fw_close(&rt);
+}
+
 static void test_bad_policy_refused(void **state)
 {
     fw_config c;
@@ -722,6 +773,7 @@ int fw_test_loop(void)
         cmocka_unit_test(test_core_refusal_is_its_own_stop),
         cmocka_unit_test(test_policy_unchanged_when_greedy),
         cmocka_unit_test(test_checkpoint_resume_and_bak),
+        cmocka_unit_test(test_episode_limit_ends_the_run),
         cmocka_unit_test(test_bad_policy_refused),
         cmocka_unit_test(test_uncalibrated_servos_refused_on_a_real_bus),
         cmocka_unit_test(test_missing_imu_at_start),
