@@ -212,7 +212,8 @@ int nl_begin_episode(nl_agent *a);
 /*
  * The decision (spec 2 steps 1-6), exactly:
  *   r = r_max * (1.0 - (double)e / (double)E), 0 if negative, then
- *       min(r, cap) under nl_set_exploration_cap (set at begin_episode);
+ *       max(r, lowest) under nl_set_exploration_floor, then min(r, cap)
+ *       under nl_set_exploration_cap (set at begin_episode);
  *   needs from x as nl_needs_eval with the params L, alpha, k; D dominant;
  *   RNG draws, always these three in this order:
  *       b1 = nl_rng_below(n_A), b2 = nl_rng_below(n_A), u = nl_rng_unit()
@@ -252,6 +253,15 @@ int nl_end_episode(nl_agent *a, uint64_t state_key, const double *x,
 /* Cap the exploration probability r at `cap` from the next episode on
  * (robot learning).  A negative cap removes the cap. */
 void nl_set_exploration_cap(nl_agent *a, double cap);
+
+/* Keep the exploration probability at least `lowest` from the next episode
+ * on, before the cap: r = min(max(r_max (1 - e / E), lowest), cap).  For
+ * learning on past the schedule's E episodes (robot learning from a
+ * policy trained in simulation), where the schedule's r is 0 and the agent
+ * composes nothing new.  Not saved in policy files (the firmware sets it
+ * at every start, as the cap); 0 or less (the default): the schedule
+ * alone. */
+void nl_set_exploration_floor(nl_agent *a, double lowest);
 
 /* What the last nl_act did (valid after nl_act). */
 typedef struct nl_decision {

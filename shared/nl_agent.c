@@ -168,6 +168,7 @@ int nl_agent_init(void *mem, size_t size, const nl_params *p, uint64_t seed,
     a->p = *p;
     nl_rng_seed(&a->rng, seed, NL_AGENT_RNG_STREAM);
     a->cap = -1.0;
+    a->floor_r = 0.0;
     a->r = 0.0;
     a->cur_id = NL_BEHAVIOUR_NONE;
     nl__agent_derive(a);
@@ -373,10 +374,13 @@ int nl_begin_episode(nl_agent *a)
 
     if (a == NULL)
         return NL_EINVAL;
-    /* Step 1: r = r_max (1 - e / E), never negative past E, then capped. */
+    /* Step 1: r = r_max (1 - e / E), never negative past E, raised to the
+     * floor, then capped. */
     r = a->p.r_max * (1.0 - (double)a->stats.episode / (double)a->p.episodes);
     if (r < 0.0)
         r = 0.0;
+    if (r < a->floor_r)
+        r = a->floor_r;
     if (a->cap >= 0.0 && r > a->cap)
         r = a->cap;
     a->r = r;
@@ -438,6 +442,12 @@ int nl_end_episode(nl_agent *a, uint64_t state_key, const double *x,
 void nl_set_exploration_cap(nl_agent *a, double cap)
 {
     a->cap = cap < 0.0 ? -1.0 : cap;
+}
+
+void nl_set_exploration_floor(nl_agent *a, double lowest)
+{
+    /* NaN or <= 0: none (a NaN r would make every comparison false). */
+    a->floor_r = lowest > 0.0 ? lowest : 0.0;
 }
 
 const nl_decision *nl_last_decision(const nl_agent *a)

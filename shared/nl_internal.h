@@ -135,6 +135,7 @@ struct nl_agent {
     nl_decision last;
     nl_wave_consts wc[NL_MAX_LEVELS];
     double cap;             /* exploration cap, < 0: none */
+    double floor_r;         /* exploration floor, 0: none (not saved) */
     double r;               /* this episode's exploration probability */
     uint32_t in_episode;
     /* the behaviour being executed */

@@ -618,6 +618,12 @@ class NeedsAgent:
         """Cap r at ``cap`` from the next episode on; None removes the cap."""
         lib.nl_set_exploration_cap(self._a, -1.0 if cap is None else cap)
 
+    def set_exploration_floor(self, lowest: float) -> None:
+        """Keep r at least ``lowest`` (then the cap) from the next episode
+        on, also past the schedule's end; 0 = the schedule alone.  Not
+        saved with the agent."""
+        lib.nl_set_exploration_floor(self._a, lowest)
+
     # -- inspection --
     @property
     def params(self) -> NeedsParams:

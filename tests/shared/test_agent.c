@@ -2,6 +2,7 @@
  * composition on a scripted RNG, library reuse and the full library, the
  * M update with beta and phi, the dominant need's table, a full table,
  * the r schedule, determinism, errors. */
+#include <math.h>
 #include <string.h>
 
 #include "test_core.h"
@@ -357,6 +358,52 @@ static void test_r_schedule_and_cap(void **state)
     nl_begin_episode(a);   /* past E: r = 0, never negative */
     nl_act(a, 1, x);
     assert_true(nl_last_decision(a)->r == 0.0);
+    nl_end_episode(a, 0, x, 0);
+    free_agent(a);
+}
+
+/* The floor keeps exploring past the schedule's end (robot learning from a
+ * policy trained in simulation), under the cap (not saved: test_policy.c). */
+static void test_exploration_floor(void **state)
+{
+    nl_params p = params();
+    nl_agent *a = new_agent(&p, 8);
+    double x[2] = { 0.2, 0.0 };
+    int e;
+
+    (void)state;
+    for (e = 0; e < 12; e++) {       /* past E = 10: r = 0 */
+        nl_begin_episode(a);
+        nl_end_episode(a, 0, x, 0);
+    }
+    nl_set_exploration_floor(a, 0.3);
+    nl_begin_episode(a);
+    nl_act(a, 1, x);
+    assert_true(nl_last_decision(a)->r == 0.3);
+    nl_end_episode(a, 0, x, 0);
+    nl_set_exploration_cap(a, 0.1);  /* the cap wins */
+    nl_begin_episode(a);
+    nl_act(a, 1, x);
+    assert_true(nl_last_decision(a)->r == 0.1);
+    nl_end_episode(a, 0, x, 0);
+    /* a NaN or negative floor is none */
+    nl_set_exploration_cap(a, -1.0);
+    nl_set_exploration_floor(a, NAN);
+    nl_begin_episode(a);
+    nl_act(a, 1, x);
+    assert_true(nl_last_decision(a)->r == 0.0);
+    nl_end_episode(a, 0, x, 0);
+    nl_set_exploration_floor(a, -1.0);
+    nl_begin_episode(a);
+    nl_act(a, 1, x);
+    assert_true(nl_last_decision(a)->r == 0.0);
+    /* a floor below the schedule's r changes nothing: before E */
+    free_agent(a);
+    a = new_agent(&p, 8);
+    nl_set_exploration_floor(a, 0.3);
+    nl_begin_episode(a);
+    nl_act(a, 1, x);
+    assert_true(nl_last_decision(a)->r == 0.9);
     free_agent(a);
 }
 
@@ -442,6 +489,7 @@ int test_agent_group(void)
         cmocka_unit_test(test_full_table_keeps_running),
         cmocka_unit_test(test_determinism),
         cmocka_unit_test(test_r_schedule_and_cap),
+        cmocka_unit_test(test_exploration_floor),
         cmocka_unit_test(test_errors_and_memory),
         cmocka_unit_test(test_table_entry_inspection),
     };

@@ -185,6 +185,42 @@ static void test_needs_round_trip_continues(void **state)
     free_agent(a);
 }
 
+/* The exploration cap is part of the saved agent; the floor is not (the
+ * firmware sets it at every start): a loaded agent past its schedule's end
+ * explores with r = 0 again. */
+static void test_exploration_floor_not_saved(void **state)
+{
+    nl_params p = small_params();
+    nl_agent *a = new_agent(&p, 3), *b;
+    double x[2] = { 0.5, 0.0 };
+    membuf m;
+    void *out;
+
+    (void)state;
+    train(a, (int)p.episodes + 2);
+    nl_set_exploration_floor(a, 0.2);
+    nl_set_exploration_cap(a, 0.5);
+    nl_begin_episode(a);
+    nl_act(a, 1, x);
+    assert_true(nl_last_decision(a)->r == 0.2);
+    nl_end_episode(a, 0, x, 0);
+    m = encode(NL_KIND_NEEDS, a);
+    assert_int_equal(decode(&m, NL_KIND_NEEDS, 0, &out), NL_OK);
+    b = (nl_agent *)out;
+    nl_begin_episode(b);
+    nl_act(b, 1, x);
+    assert_true(nl_last_decision(b)->r == 0.0);
+    nl_set_exploration_cap(b, 0.1);    /* the file's cap 0.5, replaced */
+    nl_set_exploration_floor(b, 0.2);
+    nl_end_episode(b, 0, x, 0);
+    nl_begin_episode(b);
+    nl_act(b, 1, x);
+    assert_true(nl_last_decision(b)->r == 0.1);
+    free(m.data);
+    free(out);
+    free_agent(a);
+}
+
 static void test_ql_round_trip(void **state)
 {
     nl_ql_params p;
@@ -594,6 +630,7 @@ int test_policy_group(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_needs_round_trip_continues),
+        cmocka_unit_test(test_exploration_floor_not_saved),
         cmocka_unit_test(test_ql_round_trip),
         cmocka_unit_test(test_rejections),
         cmocka_unit_test(test_consistent_but_invalid),
