@@ -309,6 +309,9 @@ static int config_handler(void *user, const char *s, const char *n,
         return get_bool(p, s, n, v, &c->learn);
     } else if (IS("learn", "exploration_cap")) {
         if (!get_double(p, s, n, v, 0.0, 1.0, &c->exploration_cap)) return 0;
+    } else if (IS("learn", "exploration_floor")) {
+        if (!get_double(p, s, n, v, 0.0, 1.0, &c->exploration_floor))
+            return 0;
     } else if (IS("learn", "checkpoint_interval_s")) {
         if (!get_double(p, s, n, v, 1.0, 86400.0, &c->checkpoint_interval_s))
             return 0;
@@ -362,6 +365,12 @@ int fw_config_check(const fw_config *c, char *err, size_t errlen)
         snprintf(err, errlen, "[learn] growth_source = range but [bus] "
                  "range_sensor = none; fix: set range_sensor = vl53l0x or "
                  "growth_source = estimate");
+        return -EINVAL;
+    }
+    if (c->exploration_floor > c->exploration_cap) {
+        snprintf(err, errlen, "[learn] exploration_floor = %g is above "
+                 "exploration_cap = %g; fix: a floor at most the cap (or raise "
+                 "the cap)", c->exploration_floor, c->exploration_cap);
         return -EINVAL;
     }
     if (c->learn && !c->checkpoint[0]) {

@@ -67,6 +67,8 @@ typedef struct fw_config {
     /* [learn] */
     int learn;                    /* also set by --learn */
     double exploration_cap;       /* 0..1 */
+    double exploration_floor;     /* 0..exploration_cap; 0 = the policy's
+                                     schedule alone */
     double checkpoint_interval_s;
     unsigned episode_actions;     /* actions before an episode ends */
     double success_distance_m;    /* an episode succeeds after this far */

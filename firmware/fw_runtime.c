@@ -126,9 +126,13 @@ int fw_open(fw_runtime *rt, const fw_config *cfg, int clock_mode,
                  nl_ctl_strerror(rc));
         return -EINVAL;
     }
-    /* Learning continues with a capped exploration; otherwise greedy. */
+    /* Learning continues with a capped exploration, at least the floor (a
+     * policy past its training schedule's end explores with r = 0, so it
+     * would compose nothing new on the robot); otherwise greedy. */
     nl_set_exploration_cap(rt->agent.agent, s->ini.learn ?
                            s->ini.exploration_cap : 0.0);
+    nl_set_exploration_floor(rt->agent.agent, s->ini.learn ?
+                             s->ini.exploration_floor : 0.0);
     fw_imu_watch_init(&st->imu_watch, fw_imu_stale_limit(
         rt->dev.imu.accel_lsb_per_g, s->imu.dlpf_hz, s->imu.sample_rate_hz,
         s->ini.rate_hz));

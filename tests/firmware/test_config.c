@@ -73,6 +73,8 @@ static void test_bad_runtime_config(void **state)
     expect_config_error("[learn]\nexploration_cap = 1.5\n", "exploration_cap", NULL);
     expect_config_error("[learn]\ngrowth_source = gps\n", "growth_source", "estimate");
     expect_config_error("[loop]\noverrun_limit = -3\n", "overrun_limit", NULL);
+    expect_config_error("[learn]\nexploration_floor = 2\n", "exploration_floor",
+                        "out of range");
     expect_config_error("[loop]\nmax_episodes = -1\n", "max_episodes",
                         "whole number");
     expect_config_error("[loop]\nmax_episodes = 1000001\n", "max_episodes",
@@ -92,6 +94,13 @@ static void test_config_cross_check(void **state)
     assert_int_equal(fw_config_check(&c, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "range_sensor"));
     c.range_sensor = 1;
+    assert_int_equal(fw_config_check(&c, err, sizeof err), 0);
+    /* an exploration floor above the cap */
+    c.exploration_floor = 0.3;
+    assert_int_equal(fw_config_check(&c, err, sizeof err), -EINVAL);
+    assert_non_null(strstr(err, "exploration_floor = 0.3 is above exploration_cap = 0.1"));
+    assert_non_null(strstr(err, "fix"));
+    c.exploration_cap = 0.3;
     assert_int_equal(fw_config_check(&c, err, sizeof err), 0);
 }
 

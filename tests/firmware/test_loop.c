@@ -511,6 +511,38 @@ static void test_episode_limit_ends_the_run(void **state)
     fw_close(&rt);
 }
 
+/* The policy's schedule past its end gives r = 0; [learn] exploration_floor
+ * keeps a learning robot exploring (under the cap), a greedy one never. */
+static void test_exploration_floor(void **state)
+{
+    static const struct { const char *extra; double r; } cases[] = {
+        {"[learn]\nenabled = 1\nexploration_cap = 0.3\n", 0.0},
+        {"[learn]\nenabled = 1\nexploration_cap = 0.3\nexploration_floor = 0.2\n", 0.2},
+        {"[learn]\nenabled = 0\nexploration_cap = 0.3\nexploration_floor = 0.2\n", 0.0},
+    };
+    double x[2] = {1.0, 0.0};
+    unsigned i, e;
+    body b;
+    (void)state;
+    for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        nl_agent *a;
+        unlink(fw_test_path("checkpoint.nlp"));
+        memset(&b, 0, sizeof b);
+        open_rt("floor.ini", cases[i].extra, &b, FW_CLOCK_VIRTUAL);
+        a = rt.agent.agent;
+        /* the fixture policy's E = 200 training episodes, all spent */
+        for (e = nl_agent_stats(a)->episode; e < 200; e++) {
+            nl_begin_episode(a);
+            nl_end_episode(a, 0, x, 0);
+        }
+        nl_begin_episode(a);
+        assert_true(nl_act(a, 1, x) >= 0);
+        assert_true(nl_last_decision(a)->r == cases[i].r);
+        fw_close(&rt);
+    }
+    unlink(fw_test_path("checkpoint.nlp"));
+}
+
 static void test_bad_policy_refused(void **state)
 {
     fw_config c;
@@ -774,6 +806,7 @@ int fw_test_loop(void)
         cmocka_unit_test(test_policy_unchanged_when_greedy),
         cmocka_unit_test(test_checkpoint_resume_and_bak),
         cmocka_unit_test(test_episode_limit_ends_the_run),
+        cmocka_unit_test(test_exploration_floor),
         cmocka_unit_test(test_bad_policy_refused),
         cmocka_unit_test(test_uncalibrated_servos_refused_on_a_real_bus),
         cmocka_unit_test(test_missing_imu_at_start),
