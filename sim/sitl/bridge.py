@@ -138,19 +138,32 @@ class EnvBody:
     trainer's), one control tick per TICK: the channels' counts go to its
     servos (calibration, dead band, speed, torque; a channel without pulse
     keeps its command: the body has no limp servo), its IMU sample and range
-    go to the chips' register models, which encode them for the firmware."""
+    go to the chips' register models, which encode them for the firmware.
+
+    robots: a robot of sim/quadruped/robots.ini (a ``--robots`` spec that
+    names one, e.g. "slow"; a RobotSpec; None or "none": robot.ini's own),
+    drawn from ``seed`` at every reset: its physics and chips' data differ,
+    what the firmware is told (robot.ini, the calibration) does not."""
 
     def __init__(self, seed: int = 0, calibration: Optional[os.PathLike] = None,
-                 **body_kwargs):
+                 robots=None, **body_kwargs):
         from needsbot.core.robot import load_robot
         from needsbot.sim.quadruped.body import QuadrupedBody
+        from needsbot.sim.quadruped.robots import resolve_one
         from needsbot.sim._native import ffi
-        self.body = QuadrupedBody(load_robot(), ServoCalibration(calibration), **body_kwargs)
+        if robots is None or isinstance(robots, str):
+            robots = resolve_one(robots)
+        self.body = QuadrupedBody(load_robot(), ServoCalibration(calibration), robots=robots,
+                                  **body_kwargs)
         self.seed = seed
         self._counts = ffi.new("uint16_t[16]")
         self.reset()
 
-    def reset(self):
+    def reset(self, seed: Optional[int] = None):
+        """The body at its start state; with ``seed`` it becomes the body's
+        seed: a new robot drawn and new chip noise, as a fresh episode."""
+        if seed is not None:
+            self.seed = seed
         self.body.reset(self.seed)
         self.fell = False
 
@@ -329,7 +342,12 @@ def main(argv=None) -> int:
                    help="servo calibration INI (default: the config's [paths] calibration)")
     p.add_argument("--body", choices=("env", "standin"), default="env",
                    help="env: the PyBullet robot; standin: kinematics only")
-    p.add_argument("--seed", type=int, default=0, help="env seed")
+    p.add_argument("--seed", type=int, default=0,
+                   help="env seed (the chips' noise and, with --robots, the drawn robot)")
+    p.add_argument("--robots", default=None,
+                   help="env body: a robot of sim/quadruped/robots.ini (e.g. slow, weak, "
+                        "combined; FILE:NAME for another file), drawn from --seed; default "
+                        "robot.ini's own")
     from needsbot.sim.quadruped import SIM_OPTIONS
     for opt in SIM_OPTIONS:   # off by default, as in the trainer
         p.add_argument("--" + opt.replace("_", "-"), dest=opt, action="store_true",
@@ -363,8 +381,13 @@ def main(argv=None) -> int:
         print(f"bridge: {e}", file=sys.stderr)
         return 2
     if a.body == "env":
-        body = EnvBody(seed=a.seed, calibration=cal,
-                       **{opt: getattr(a, opt) for opt in SIM_OPTIONS})
+        from needsbot.sim.quadruped.robots import RobotsConfigError
+        try:
+            body = EnvBody(seed=a.seed, calibration=cal, robots=a.robots,
+                           **{opt: getattr(a, opt) for opt in SIM_OPTIONS})
+        except RobotsConfigError as e:
+            print(f"bridge: {e}", file=sys.stderr)
+            return 2
     else:
         from needsbot.core.robot import load_robot
         body = StandInBody(load_robot().rest, calibration)
