@@ -329,36 +329,43 @@ static void test_determinism(void **state)
     free_agent(c);
 }
 
+/* n episodes without a step (the schedule counts episodes). */
+static void pass_episodes(nl_agent *a, int n)
+{
+    double x[2] = { 0.2, 0.0 };
+    int e;
+
+    for (e = 0; e < n; e++) {
+        nl_begin_episode(a);
+        nl_end_episode(a, 0, x, 0);
+    }
+}
+
+/* The exploration probability r of the next episode (one step of it). */
+static double next_r(nl_agent *a)
+{
+    double x[2] = { 0.2, 0.0 }, r;
+
+    nl_begin_episode(a);
+    assert_true(nl_act(a, 1, x) >= 0);
+    r = nl_last_decision(a)->r;
+    nl_end_episode(a, 0, x, 0);
+    return r;
+}
+
 static void test_r_schedule_and_cap(void **state)
 {
     nl_params p = params();
     nl_agent *a = new_agent(&p, 8);
-    double x[2] = { 0.2, 0.0 };
-    int e;
 
     (void)state;
-    for (e = 0; e < 5; e++) {
-        nl_begin_episode(a);
-        nl_end_episode(a, 0, x, 0);
-    }
-    nl_begin_episode(a);
-    nl_act(a, 1, x);
-    assert_true(nl_last_decision(a)->r == 0.9 * (1.0 - 5.0 / 10.0));
-    nl_end_episode(a, 0, x, 0);
+    pass_episodes(a, 5);
+    assert_true(next_r(a) == 0.9 * (1.0 - 5.0 / 10.0));
     nl_set_exploration_cap(a, 0.1);
-    nl_begin_episode(a);
-    nl_act(a, 1, x);
-    assert_true(nl_last_decision(a)->r == 0.1);
-    nl_end_episode(a, 0, x, 0);
+    assert_true(next_r(a) == 0.1);
     nl_set_exploration_cap(a, -1.0);
-    for (e = 0; e < 10; e++) {
-        nl_begin_episode(a);
-        nl_end_episode(a, 0, x, 0);
-    }
-    nl_begin_episode(a);   /* past E: r = 0, never negative */
-    nl_act(a, 1, x);
-    assert_true(nl_last_decision(a)->r == 0.0);
-    nl_end_episode(a, 0, x, 0);
+    pass_episodes(a, 10);
+    assert_true(next_r(a) == 0.0);     /* past E: r = 0, never negative */
     free_agent(a);
 }
 
@@ -368,42 +375,24 @@ static void test_exploration_floor(void **state)
 {
     nl_params p = params();
     nl_agent *a = new_agent(&p, 8);
-    double x[2] = { 0.2, 0.0 };
-    int e;
 
     (void)state;
-    for (e = 0; e < 12; e++) {       /* past E = 10: r = 0 */
-        nl_begin_episode(a);
-        nl_end_episode(a, 0, x, 0);
-    }
+    pass_episodes(a, 12);              /* past E = 10: r = 0 */
+    assert_true(next_r(a) == 0.0);
     nl_set_exploration_floor(a, 0.3);
-    nl_begin_episode(a);
-    nl_act(a, 1, x);
-    assert_true(nl_last_decision(a)->r == 0.3);
-    nl_end_episode(a, 0, x, 0);
-    nl_set_exploration_cap(a, 0.1);  /* the cap wins */
-    nl_begin_episode(a);
-    nl_act(a, 1, x);
-    assert_true(nl_last_decision(a)->r == 0.1);
-    nl_end_episode(a, 0, x, 0);
-    /* a NaN or negative floor is none */
-    nl_set_exploration_cap(a, -1.0);
+    assert_true(next_r(a) == 0.3);
+    nl_set_exploration_cap(a, 0.1);    /* the cap wins */
+    assert_true(next_r(a) == 0.1);
+    nl_set_exploration_cap(a, -1.0);   /* a NaN or negative floor is none */
     nl_set_exploration_floor(a, NAN);
-    nl_begin_episode(a);
-    nl_act(a, 1, x);
-    assert_true(nl_last_decision(a)->r == 0.0);
-    nl_end_episode(a, 0, x, 0);
+    assert_true(next_r(a) == 0.0);
     nl_set_exploration_floor(a, -1.0);
-    nl_begin_episode(a);
-    nl_act(a, 1, x);
-    assert_true(nl_last_decision(a)->r == 0.0);
-    /* a floor below the schedule's r changes nothing: before E */
+    assert_true(next_r(a) == 0.0);
     free_agent(a);
+    /* before E a floor below the schedule's r changes nothing */
     a = new_agent(&p, 8);
     nl_set_exploration_floor(a, 0.3);
-    nl_begin_episode(a);
-    nl_act(a, 1, x);
-    assert_true(nl_last_decision(a)->r == 0.9);
+    assert_true(next_r(a) == 0.9);
     free_agent(a);
 }
 
