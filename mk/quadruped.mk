@@ -7,6 +7,8 @@
 #                         evaluate it (speed, drift, falls, plot, GIF)
 #   make test-quadruped   pytest of the env, the URDF and the trainer commands
 #   make bench-quadruped  env + agent step vs bare PyBullet, reset time
+#   make results-onrobot  on-robot learning in SITL (the firmware's --learn, one
+#                         run per episode) into docs/results/quadruped/on-robot/
 #
 # Overridable: TRAIN_EPISODES (200), TRAIN_SEED (1), TRAIN_PRIMITIVES (leg),
 # TRAIN_ALGO (nl), EVAL_EPISODES (20), RUN_DIR (runs/<timestamp>).
@@ -47,3 +49,20 @@ test-quadruped: $(VENV)/.built
 
 bench-quadruped: $(VENV)/.built
 	$(PY) tests/sim/bench_quadruped.py
+
+# On-robot learning in SITL (issue 10 item 6): the sim-trained nl-seed1..3 on
+# robots of robots.ini, as shipped (exploration cap 0.1, no floor) and with
+# an exploration floor of 0.3.  Resumable: what episodes.csv holds is not run
+# again (the plot and report are rewritten); remove a folder's episodes.csv to
+# measure it afresh.  About 25 min per setting on one core here.
+ONROBOT := docs/results/quadruped/on-robot
+ONROBOT_ROBOTS ?= slow,weak,bumpy
+ONROBOT_EPISODES ?= 100
+ONROBOT_FLOOR ?= 0.3
+.PHONY: results-onrobot
+results-onrobot: $(VENV)/.built $(BUILD)/firmware/host/needsbotd
+	$(VENV)/bin/needsbot onrobot --robots $(ONROBOT_ROBOTS) --episodes $(ONROBOT_EPISODES) \
+	    --no-progress --out $(ONROBOT)/shipped --work $(BUILD)/onrobot/shipped
+	$(VENV)/bin/needsbot onrobot --robots $(ONROBOT_ROBOTS) --episodes $(ONROBOT_EPISODES) \
+	    --exploration-cap $(ONROBOT_FLOOR) --exploration-floor $(ONROBOT_FLOOR) \
+	    --no-progress --out $(ONROBOT)/floor-$(ONROBOT_FLOOR) --work $(BUILD)/onrobot/floor-$(ONROBOT_FLOOR)

@@ -35,6 +35,8 @@ COMMANDS: Dict[str, List[Tuple[str, str, str]]] = {
          "needs learning, Q-learning and PPO in the same environment steps"),
         ("sitl", "needsbot.sim.sitl.bridge",
          "run the firmware binary against the simulated robot (SITL)"),
+        ("onrobot", "needsbot.trainer.onrobot",
+         "on-robot learning in SITL: the firmware's --learn, one run per episode"),
     ],
     "bring-up on the robot (I2C; --emulate runs without hardware)": [
         ("i2cscan", "needsbot.tools.i2cscan",
