@@ -51,6 +51,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     IN(c.i2c_retries, 0, 20);
     IN(c.log_interval_s, 0.1, 3600.0);
     IN(c.max_ticks, 0, 0xffffffffUL);
+    IN(c.max_episodes, 0, 1000000);
     IN(c.bias_s, 0.0, 30.0);
     IN(c.attitude_kp, 0.0, 50.0);
     /* Degrees in the file, radians here (rounding of the conversion). */
@@ -72,6 +73,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     check_string(c.log_csv, sizeof c.log_csv, "log_csv");
     IN(c.learn, 0, 1);
     IN(c.exploration_cap, 0.0, 1.0);
+    IN(c.exploration_floor, 0.0, 1.0);
     IN(c.checkpoint_interval_s, 1.0, 86400.0);
     IN(c.episode_actions, 1, 1000000);
     IN(c.success_distance_m, 0.05, 100.0);
