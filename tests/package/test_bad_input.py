@@ -270,6 +270,10 @@ FW_ROWS = [
                                                  lambda t: t.replace("rate_hz = 50",
                                                                      "rate_hz = fast")),
      "needsbot.ini", [r"rate_hz = fast"]),
+    ("needsbot.ini bad episode limit", lambda tmp: _edit(
+        _fw_config(tmp), tmp / "needsbot.ini",
+        lambda t: t.replace("max_episodes = 0", "max_episodes = -1")),
+     "needsbot.ini", [r"\[loop\] max_episodes = -1", r"between 0 and 1000000"]),
     ("robot.ini section twice", lambda tmp: _fw_config(
         tmp, robot=_edit(SHARED / "robot.ini", tmp / "robot.ini",
                          _dup_section("body", "mass_kg"))),
