@@ -51,10 +51,8 @@ import argparse
 import csv
 import hashlib
 import io
-import math
 import os
 import re
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -212,12 +210,11 @@ def judge(trace: List[dict], fw_rows: List[dict], ticks_per_action: int, goal_m:
                len(fw_rows) - 1)
     end = min(end, len(trace) - 1)
     x0 = trace[first]["x"]
-    success = fell = False
-    actions = 0
+    success = False
+    # at each primitive's end, as the trainer's episode loop judges: a fall
+    # before the goal ends the chance of success
     for i in range(first + ticks_per_action, end + 1, ticks_per_action):
-        actions += 1
-        fell = fell or any(trace[j]["fell"] for j in range(i - ticks_per_action + 1, i + 1))
-        if fell:
+        if any(trace[j]["fell"] for j in range(i - ticks_per_action + 1, i + 1)):
             break
         if trace[i]["x"] - x0 >= goal_m:
             success = True
