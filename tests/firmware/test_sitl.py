@@ -99,8 +99,8 @@ WALK_POLICIES = tuple(sorted(FIXTURES.glob("nl-*/policy.nlp")))
 
 @pytest.fixture(scope="module")
 def trained():
-    """A leg-set policy (policy.ini beside it): $NEEDSBOT_SITL_POLICY if
-    set, else the first fixture."""
+    """A trained policy (policy.ini beside it): $NEEDSBOT_SITL_POLICY if
+    set, else the first fixture (nl-gait-seed1, the default's)."""
     if os.environ.get("NEEDSBOT_SITL_POLICY"):
         return Path(os.environ["NEEDSBOT_SITL_POLICY"]).resolve()
     return WALK_POLICIES[0]
@@ -451,7 +451,9 @@ def test_golden_trace_same_decisions(firmware, trained, tmp_path):
     rec, _ = trainer_episode(trained)
     settings = trained.parent / "policy.ini"
     n = len(rec["prims"])
-    assert n >= 50
+    # a whole walk to the goal: 1 m is 38 decisions of the gait fixture
+    # (0.165 m/s, 160 ms each), 64 of the leg-set nl-seed1
+    assert n >= 30
     replay = tmp_path / "obs.csv"
     with open(replay, "w") as f:
         f.write("roll,pitch,rate_x,rate_y,rate_z,progress_m,heading\n")
