@@ -24,10 +24,12 @@ TEST_TARGETS += test-quadruped
 BENCH_TARGETS += bench-quadruped
 
 TRAIN_EPISODES ?= 200
-# Seed 1, not 0: in the 20-seed results (docs/results/quadruped) 3 of 20
-# needs-learning seeds, seed 0 among them, end training in a loop of
-# behaviours whose greedy gait stalls or walks backward; seed 1 is the
-# first that walks forward (0.099 m/s).  Every seed is in the results.
+# Seed 1: the committed default gait (docs/results/quadruped/gait/runs/
+# nl-seed1, 0.165 m/s, its robustness table and the SITL fixture
+# nl-gait-seed1).  It was chosen with the leg set, where seed 0 was one of
+# 3 of 20 seeds whose greedy gait stalls or walks backward; with the gait
+# set 1 of 20 does (seed 13), seed 0 walks 0.205 m/s.  Every seed is in
+# the results.
 TRAIN_SEED ?= 1
 TRAIN_PRIMITIVES ?= gait
 TRAIN_ROBOTS ?= random
