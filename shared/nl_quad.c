@@ -702,44 +702,38 @@ static void apply_leg(const nl_quad_robot *r, const nl_quad_primset *p,
     memcpy(out, tmp, sizeof tmp);
 }
 
-/* Mean foot x of legs a and b, relative to their rest feet, at targets q. */
-static double pair_x(const nl_quad_robot *r, const double q[12], uint32_t a,
-                     uint32_t b)
-{
-    double pa[3], pb[3], ra[3], rb[3];
-    nl_quad_foot_position(r, a, q + 3 * a, pa);
-    nl_quad_foot_position(r, b, q + 3 * b, pb);
-    nl_quad_foot_position(r, a, r->rest_rad + 3 * a, ra);
-    nl_quad_foot_position(r, b, r->rest_rad + 3 * b, rb);
-    return 0.5 * ((pa[0] - ra[0]) + (pb[0] - rb[0]));
-}
-
 /* Gait set (nl_quad_primset_at): one half-cycle of the trot. */
 static void gait_at(const nl_quad_robot *r, const nl_quad_primset *p,
                     uint32_t prim, const double start[12], uint32_t tick,
                     double out[12])
 {
-    /* Legs fl 0, fr 1, rl 2, rr 3; pair A = fl + rr, pair B = fr + rl.
-     * The pair further back swings; A on a tie (1 um: the IK's round-off
-     * at rest is far below it). */
-    uint32_t swing = pair_x(r, start, 1, 2) < pair_x(r, start, 0, 3) - 1e-6 ?
-                     (1u << 1) | (1u << 2) : (1u << 0) | (1u << 3);
     double s = (double)tick / (double)p->ticks, tmp[12];
-    uint32_t l;
+    double p0[NL_QUAD_LEGS][3], ps[NL_QUAD_LEGS][3], ahead_a, ahead_b;
+    uint32_t swing, l;
+    for (l = 0; l < NL_QUAD_LEGS; l++) {
+        nl_quad_foot_position(r, l, r->rest_rad + 3 * l, p0[l]);
+        nl_quad_foot_position(r, l, start + 3 * l, ps[l]);
+    }
+    /* Legs fl 0, fr 1, rl 2, rr 3; pair A = fl + rr, pair B = fr + rl,
+     * each pair's mean foot x ahead of rest.  The pair further back
+     * swings; A on a tie (1 um: the IK's round-off at rest is far below
+     * it). */
+    ahead_a = 0.5 * ((ps[0][0] - p0[0][0]) + (ps[3][0] - p0[3][0]));
+    ahead_b = 0.5 * ((ps[1][0] - p0[1][0]) + (ps[2][0] - p0[2][0]));
+    swing = ahead_b < ahead_a - 1e-6 ? (1u << 1) | (1u << 2)
+                                     : (1u << 0) | (1u << 3);
     memcpy(tmp, start, sizeof tmp);
     for (l = 0; l < NL_QUAD_LEGS; l++) {
         /* Legs 0 and 2 are on the left (y > 0). */
         int left = l == 0 || l == 2;
-        double half = 0.5 * p->stride_m, p0[3], ps[3], pt[3], q[3], end;
+        double half = 0.5 * p->stride_m, pt[3], q[3], end;
         if ((prim == NL_QUAD_GAIT_LEFT && left) ||
             (prim == NL_QUAD_GAIT_RIGHT && !left))
             half *= 0.5;
-        nl_quad_foot_position(r, l, r->rest_rad + 3 * l, p0);
-        nl_quad_foot_position(r, l, start + 3 * l, ps);
-        end = swing & (1u << l) ? p0[0] + half : p0[0] - half;
-        pt[0] = ps[0] + s * (end - ps[0]);
-        pt[1] = p0[1];
-        pt[2] = p0[2];
+        end = swing & (1u << l) ? p0[l][0] + half : p0[l][0] - half;
+        pt[0] = ps[l][0] + s * (end - ps[l][0]);
+        pt[1] = p0[l][1];
+        pt[2] = p0[l][2];
         if (swing & (1u << l))
             pt[2] += p->lift_m * sin(NLQ_PI * s);
         if (nl_quad_leg_ik(r, l, pt, q) == NL_QUAD_OK) {

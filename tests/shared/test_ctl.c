@@ -81,6 +81,17 @@ static int start_up(rig *r)
     return n;
 }
 
+/* A controller whose start-up takes no gyro bias (bias_s 0), started on a
+ * level body whose gyro z reads gz counts: the heading tests' drifting rig. */
+static void start_without_bias(rig *r, int16_t gz)
+{
+    setup_rig(r);
+    r->cfg.bias_s = 0.0;
+    assert_int_equal(init(r, NULL), NL_CTL_OK);
+    level(&r->raw, 0, 0, gz);
+    start_up(r);
+}
+
 static void test_init_checks(void **state)
 {
     rig *r = &R;
@@ -571,11 +582,7 @@ static void test_heading_bias_corrected(void **state)
     turn(r, 50, 500);
     assert_near(r->ctl.heading, 0.0, 1e-12);
     /* without the start-up bias it drifts 0.76 deg/s * 10 s = 0.13 rad */
-    setup_rig(r);
-    r->cfg.bias_s = 0.0;
-    assert_int_equal(init(r, NULL), NL_CTL_OK);
-    level(&r->raw, 0, 0, 50);
-    start_up(r);
+    start_without_bias(r, 50);
     turn(r, 50, 501);
     assert_near(r->ctl.heading, 500 * 0.02 * 50 / 65.5 * PI / 180.0, 1e-6);
 }
@@ -696,11 +703,7 @@ static void test_heading_with_the_magnetometer(void **state)
     drift = 50 / 65.5 * PI / 180.0;
     assert_near(r->ctl.heading, drift / 0.5, 2e-3);
     /* gyro only, the same body: it drifts on */
-    setup_rig(r);
-    r->cfg.bias_s = 0.0;
-    assert_int_equal(init(r, NULL), NL_CTL_OK);
-    level(&r->raw, 0, 0, 50);
-    start_up(r);
+    start_without_bias(r, 50);
     turn(r, 50, 1001);
     gyro_only = r->ctl.heading;
     assert_near(gyro_only, 1000 * 0.02 * drift, 1e-6);
