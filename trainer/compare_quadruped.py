@@ -387,8 +387,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         runner.validate_options(ns)
         tq.validate_settings(_settings(ns, ns.algos[0], ns.seed_base))
+        # before any training: a bad name would only show in the workers'
+        # evaluations, after every run had trained
+        from needsbot.sim.quadruped.robots import resolve_one
+        for name in ns.eval_robots:
+            resolve_one(name)
     except ValueError as e:
-        parser.error(str(e))
+        parser.error(str(e).replace("--robots", "--eval-robots"))
     out = Path(ns.out)
     out.mkdir(parents=True, exist_ok=True)
     planned = planned_runs(ns)

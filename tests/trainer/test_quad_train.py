@@ -181,6 +181,19 @@ def test_compare_eval_robots(tmp_path):
     assert "on the robot `bumpy`" in (out / "report.md").read_text()
 
 
+def test_compare_bad_eval_robot_refused_before_training(tmp_path, capsys):
+    """A robot name robots.ini does not have is one line naming the option
+    and the fix, before any run trains (nothing written)."""
+    out = tmp_path / "cmp"
+    with pytest.raises(SystemExit) as e:
+        needsbot_main(["compare", "quadruped", "--seeds", "1", "--episodes", "1",
+                       "--eval-robots", "bumpy,nosuch", "--out", str(out), "--no-progress"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "--eval-robots nosuch" in err and "fix:" in err and "bumpy" in err
+    assert not out.exists()
+
+
 def test_evaluate_summary_says_when_a_policy_does_not_walk_forward():
     from needsbot.trainer.evaluate import format_summary
     keys = ("speed_m_s", "drift_mm_per_175mm", "final_lateral_pct", "roll_amp_deg",
